@@ -42,6 +42,11 @@ pub enum Error {
     /// ill-conditioned least-squares problem, or fewer observations than unknowns).
     #[error("unobservable: {0}")]
     Unobservable(String),
+
+    /// A contact scene that cannot be solved as given (a body overlapping the finger at the
+    /// start, a body pressing on a supported point).
+    #[error("contact: {0}")]
+    Contact(String),
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

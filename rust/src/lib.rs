@@ -9,6 +9,7 @@
 
 pub mod assembly;
 pub mod batch;
+pub mod contact;
 pub mod control;
 pub mod element;
 pub mod error;

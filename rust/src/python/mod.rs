@@ -48,6 +48,7 @@ pub(crate) fn to_py_err(
                 errors.getattr("ConvergenceError")?.call1((msg, partial))?
             }
             Error::Unobservable(_) => errors.getattr("ObservabilityError")?.call1((msg,))?,
+            Error::Contact(_) => errors.getattr("ContactError")?.call1((msg,))?,
         };
         Ok(PyErr::from_value(obj))
     };

@@ -1,0 +1,13 @@
+//! Contact of the beam model with rigid bodies: shapes and their signed distances
+//! ([`shapes`]), the finger's skin and its gap to a body ([`skin`]), and the frictionless
+//! contact solve inside the sparse Newton ([`solve`]). Derivatives of the skin kinematics come
+//! from the small forward-mode AD type of [`dual`].
+
+pub mod dual;
+pub mod shapes;
+pub mod skin;
+pub mod solve;
+
+pub use shapes::{Body, Pose, Shape};
+pub use skin::{SkinElement, Surface};
+pub use solve::{ContactControl, ContactPath, ContactPoint, ContactProblem, Motion, MovingBody};

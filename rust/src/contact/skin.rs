@@ -1,0 +1,410 @@
+//! The finger's contact surfaces: a member's skin, offset from its centerline, and the gap
+//! between a skin point and a rigid body with its exact derivatives.
+//!
+//! Inside a co-rotational element the centerline is the chord plus the cubic (Hermite)
+//! transverse deflection of the local end rotations, v(ξ) = L (θ₁ N₁(ξ) + θ₂ N₂(ξ)) with
+//! N₁ = ξ(1 − ξ)², N₂ = −ξ²(1 − ξ), and its slope ψ(ξ) = θ₁ N₁′ + θ₂ N₂′ turns the normal. The
+//! skin point at ξ ∈ [0, 1] is the centerline point moved by `side · offset` along the turned
+//! left normal (side = +1: the left of the element's node-1 → node-2 direction). At a node
+//! (ξ = 0 or 1) the skin normal is the node's own rotation, so neighbouring elements agree.
+//! The gap is φ(skin point), φ the body's signed distance; its gradient and Hessian with
+//! respect to the six element dofs and ξ come from forward-mode AD ([`D2`]).
+
+use super::dual::D2;
+use super::shapes::{Body, Pose};
+use crate::element::{Geometry, Releases, Section};
+use crate::error::{invalid, Result};
+use crate::model::Model;
+
+/// One element of a contact surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SkinElement {
+    pub element: usize,
+    /// +1: the skin on the left of the element's node-1 → node-2 direction, −1: the right
+    pub side: f64,
+    /// distance of the skin from the centerline [m] (h/2 for a member of thickness h)
+    pub offset: f64,
+}
+
+/// The contact surface: skin elements in order along the surface (each sharing a node with
+/// the next one, as a member's elements do), with the arc length of each element's start.
+#[derive(Clone, Debug)]
+pub struct Surface {
+    pub elements: Vec<SkinElement>,
+    /// arc length [m] along the undeformed centerline at the start of each element (the end
+    /// that continues the chain)
+    pub s_start: Vec<f64>,
+    /// does the surface run through each element from its node 1 to its node 2?
+    pub forward: Vec<bool>,
+    /// the surface's distinct nodes, each with the (surface element index, end) that owns it
+    pub nodes: Vec<(usize, usize, usize)>,
+}
+
+impl Surface {
+    /// Check and order a contact surface on `model`. Elements are taken in the given order;
+    /// arc length restarts from the running total where consecutive elements do not share a
+    /// node (several members on one surface).
+    pub fn new(model: &Model, elements: Vec<SkinElement>) -> Result<Self> {
+        if elements.is_empty() {
+            return Err(invalid("a contact surface needs at least one element"));
+        }
+        let m = model.n_elements();
+        let mut seen = vec![false; m];
+        for se in &elements {
+            if se.element >= m {
+                return Err(invalid(format!(
+                    "contact surface element {} is out of range (the model has {m} elements)",
+                    se.element
+                )));
+            }
+            if seen[se.element] {
+                return Err(invalid(format!(
+                    "contact surface lists element {} twice",
+                    se.element
+                )));
+            }
+            seen[se.element] = true;
+            if !(se.side == 1.0 || se.side == -1.0) {
+                return Err(invalid(format!(
+                    "contact surface side must be +1 or -1, got {}",
+                    se.side
+                )));
+            }
+            if !(se.offset.is_finite() && se.offset >= 0.0) {
+                return Err(invalid(format!(
+                    "skin offset of element {} must be finite and >= 0, got {}",
+                    se.element, se.offset
+                )));
+            }
+        }
+        let els = model.elements();
+        let mut s_start = Vec::with_capacity(elements.len());
+        let mut forward = Vec::with_capacity(elements.len());
+        let mut s = 0.0;
+        let mut prev_end: Option<usize> = None;
+        for (k, se) in elements.iter().enumerate() {
+            let [a, b] = els[se.element].nodes;
+            // run forward unless the chain arrives at node 2 (or the next element needs it)
+            let fwd = match prev_end {
+                Some(p) => p != b,
+                None => match elements.get(k + 1) {
+                    Some(next) => {
+                        let nn = els[next.element].nodes;
+                        !nn.contains(&a) || nn.contains(&b)
+                    }
+                    None => true,
+                },
+            };
+            s_start.push(s);
+            forward.push(fwd);
+            s += els[se.element].geometry.l0;
+            prev_end = Some(if fwd { b } else { a });
+        }
+        let mut owner = vec![usize::MAX; model.n_nodes()];
+        let mut nodes = Vec::new();
+        for (k, se) in elements.iter().enumerate() {
+            for (end, &node) in els[se.element].nodes.iter().enumerate() {
+                if owner[node] == usize::MAX {
+                    owner[node] = k;
+                    nodes.push((node, k, end));
+                }
+            }
+        }
+        Ok(Self {
+            elements,
+            s_start,
+            forward,
+            nodes,
+        })
+    }
+
+    /// Arc length [m] of the point ξ of surface element `k`.
+    pub fn arc_length(&self, model: &Model, k: usize, xi: f64) -> f64 {
+        let l0 = model.elements()[self.elements[k].element].geometry.l0;
+        self.s_start[k] + if self.forward[k] { xi } else { 1.0 - xi } * l0
+    }
+}
+
+/// The fixed data of one element needed for its skin kinematics.
+#[derive(Clone, Copy, Debug)]
+pub struct SkinKinematics {
+    pub x1: [f64; 2],
+    pub geometry: Geometry,
+    pub section: Section,
+    pub releases: Releases,
+    pub side: f64,
+    pub offset: f64,
+}
+
+impl SkinKinematics {
+    pub fn new(model: &Model, se: &SkinElement) -> Self {
+        let el = &model.elements()[se.element];
+        Self {
+            x1: model.nodes()[el.nodes[0]],
+            geometry: el.geometry,
+            section: el.section,
+            releases: el.releases,
+            side: se.side,
+            offset: se.offset,
+        }
+    }
+
+    /// The skin point (x, y) [m] for the element dofs and ξ given as AD numbers
+    /// (`v[0..6]` = u₁, w₁, θ₁, u₂, w₂, θ₂; `v[6]` = ξ).
+    pub fn point<const N: usize>(&self, v: &[D2<N>; 7]) -> [D2<N>; 2] {
+        let g = &self.geometry;
+        let dx = (v[3] - v[0]).add_const(g.dx0);
+        let dy = (v[4] - v[1]).add_const(g.dy0);
+        let l = (dx * dx + dy * dy).sqrt();
+        let inv_l = l.recip();
+        let c = dx * inv_l;
+        let s = dy * inv_l;
+        // rigid rotation of the chord α, then local end rotations θᵢ − α on (−π, π]
+        let cos_a = c.scale(g.c0) + s.scale(g.s0);
+        let sin_a = s.scale(g.c0) - c.scale(g.s0);
+        let alpha = sin_a.atan2(&cos_a);
+        let wrap = |t: D2<N>| {
+            let raw = t.v;
+            t.with_value(raw.sin().atan2(raw.cos()))
+        };
+        let mut t1 = wrap(v[2] - alpha);
+        let mut t2 = wrap(v[5] - alpha);
+        // a released end turns freely: the rotation at which its moment vanishes
+        let phi = self.section.shear_parameter(g.l0);
+        let ratio = (2.0 - phi) / (4.0 + phi);
+        match self.releases {
+            [true, false] => t1 = t2.scale(-ratio),
+            [false, true] => t2 = t1.scale(-ratio),
+            [true, true] => {
+                t1 = D2::constant(0.0);
+                t2 = D2::constant(0.0);
+            }
+            [false, false] => {}
+        }
+        let xi = v[6];
+        let one_m = xi.scale(-1.0).add_const(1.0);
+        let n1 = xi * one_m * one_m;
+        let n2 = -(xi * xi * one_m);
+        let dn1 = one_m * xi.scale(-3.0).add_const(1.0);
+        let dn2 = xi * xi.scale(3.0).add_const(-2.0);
+        let defl = l * (t1 * n1 + t2 * n2);
+        let psi = t1 * dn1 + t2 * dn2;
+        let (cp, sp) = (psi.cos(), psi.sin());
+        // tangent t = R(ψ)(c, s); left normal (−t_y, t_x)
+        let ty = s * cp + c * sp;
+        let tx = c * cp - s * sp;
+        let k = self.side * self.offset;
+        let x = v[0].add_const(self.x1[0]) + xi * dx - defl * s - ty.scale(k);
+        let y = v[1].add_const(self.x1[1]) + xi * dy + defl * c + tx.scale(k);
+        [x, y]
+    }
+
+    /// Gap φ(skin point) and its derivatives with respect to (the six dofs, ξ).
+    pub fn gap(&self, p: &[f64; 6], xi: f64, body: &Body, pose: &Pose) -> D2<7> {
+        let mut v = [D2::<7>::constant(0.0); 7];
+        for i in 0..6 {
+            v[i] = D2::variable(p[i], i);
+        }
+        v[6] = D2::variable(xi, 6);
+        compose(&self.point(&v), body, pose)
+    }
+
+    /// Gap and its first two ξ-derivatives at fixed dofs (cheap: one variable).
+    pub fn gap_along(&self, p: &[f64; 6], xi: f64, body: &Body, pose: &Pose) -> D2<1> {
+        let mut v = [D2::<1>::constant(0.0); 7];
+        for i in 0..6 {
+            v[i] = D2::constant(p[i]);
+        }
+        v[6] = D2::variable(xi, 0);
+        compose(&self.point(&v), body, pose)
+    }
+
+    /// Position of the skin point (plain numbers).
+    pub fn position(&self, p: &[f64; 6], xi: f64) -> [f64; 2] {
+        let mut v = [D2::<1>::constant(0.0); 7];
+        for i in 0..6 {
+            v[i] = D2::constant(p[i]);
+        }
+        v[6] = D2::constant(xi);
+        let x = self.point(&v);
+        [x[0].v, x[1].v]
+    }
+
+    /// The interior local minimum of the gap along the element, if there is one: the ξ in
+    /// (0, 1) where dg/dξ = 0 with d²g/dξ² > 0 and the smallest gap. Four subintervals are
+    /// scanned for a sign change of dg/dξ, then refined by Newton safeguarded by bisection.
+    pub fn interior_minimum(&self, p: &[f64; 6], body: &Body, pose: &Pose) -> Option<(f64, f64)> {
+        const SUB: usize = 4;
+        let samples: Vec<D2<1>> = (0..=SUB)
+            .map(|k| self.gap_along(p, k as f64 / SUB as f64, body, pose))
+            .collect();
+        let mut best: Option<(f64, f64)> = None;
+        for k in 0..SUB {
+            let (ga, gb) = (samples[k].g[0], samples[k + 1].g[0]);
+            // a sign change of dg/dξ from − to + (a zero at a sample belongs to both sides)
+            if !((ga < 0.0 && gb >= 0.0) || (ga <= 0.0 && gb > 0.0)) {
+                continue;
+            }
+            let (mut lo, mut hi) = (k as f64 / SUB as f64, (k + 1) as f64 / SUB as f64);
+            let mut xi = 0.5 * (lo + hi);
+            for _ in 0..60 {
+                let d = self.gap_along(p, xi, body, pose);
+                let (d1, d2) = (d.g[0], d.h[0][0]);
+                if d1 < 0.0 {
+                    lo = xi;
+                } else {
+                    hi = xi;
+                }
+                let newton = xi - d1 / d2;
+                let next = if d2 > 0.0 && newton > lo && newton < hi {
+                    newton
+                } else {
+                    0.5 * (lo + hi)
+                };
+                if (next - xi).abs() <= 1e-15 || hi - lo <= 1e-15 {
+                    xi = next;
+                    break;
+                }
+                xi = next;
+            }
+            let g = self.gap_along(p, xi, body, pose).v;
+            match best {
+                Some((_, gb)) if gb <= g => {}
+                _ => best = Some((xi, g)),
+            }
+        }
+        best
+    }
+}
+
+/// g = φ(x(·)): chain rule through the body's signed distance (value, normal, Hessian).
+fn compose<const N: usize>(x: &[D2<N>; 2], body: &Body, pose: &Pose) -> D2<N> {
+    let d = body.distance_at(pose, [x[0].v, x[1].v]);
+    let mut g = D2::<N>::constant(d.phi);
+    for i in 0..N {
+        g.g[i] = d.normal[0] * x[0].g[i] + d.normal[1] * x[1].g[i];
+        for j in 0..N {
+            let mut h = d.normal[0] * x[0].h[i][j] + d.normal[1] * x[1].h[i][j];
+            for a in 0..2 {
+                for b in 0..2 {
+                    h += d.hessian[a][b] * x[a].g[i] * x[b].g[j];
+                }
+            }
+            g.h[i][j] = h;
+        }
+    }
+    g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::shapes::Shape;
+    use crate::element::Section;
+
+    fn kin() -> SkinKinematics {
+        SkinKinematics {
+            x1: [0.1, 0.2],
+            geometry: Geometry::new([0.1, 0.2], [0.1, 0.29]),
+            section: Section::euler_bernoulli(1e3, 1e-2),
+            releases: [false, false],
+            side: 1.0,
+            offset: 0.0005,
+        }
+    }
+
+    #[test]
+    fn undeformed_skin_is_the_offset_chord() {
+        let k = kin();
+        let p = [0.0; 6];
+        let x = k.position(&p, 0.5);
+        // element along +y: the left normal is −x
+        assert!((x[0] - (0.1 - 0.0005)).abs() < 1e-15 && (x[1] - 0.245).abs() < 1e-15);
+    }
+
+    /// A rigid rotation of the element turns the skin point with it; a pure end rotation bends
+    /// the centerline by the Hermite cubic (v(1/2) = L θ₁/8 for θ₂ = 0).
+    #[test]
+    fn skin_follows_rigid_motion_and_hermite_bending() {
+        let k = kin();
+        let th = 2.5f64;
+        let (s, c) = th.sin_cos();
+        // rotate about node 1 by th: node 2 moves from (0, 0.09) relative to R(0, 0.09)
+        let rel = [-s * 0.09, c * 0.09];
+        let p = [0.0, 0.0, th, rel[0], rel[1] - 0.09, th];
+        let x = k.position(&p, 0.3);
+        let local = [-0.0005, 0.3 * 0.09];
+        let want = [
+            0.1 + c * local[0] - s * local[1],
+            0.2 + s * local[0] + c * local[1],
+        ];
+        assert!((x[0] - want[0]).abs() < 1e-14 && (x[1] - want[1]).abs() < 1e-14);
+        let mut k0 = kin();
+        k0.offset = 0.0;
+        let t1 = 1e-3;
+        let x = k0.position(&[0.0, 0.0, t1, 0.0, 0.0, 0.0], 0.5);
+        // deflection to the left (−x) of L θ₁/8
+        assert!((x[0] - (0.1 - 0.09 * t1 / 8.0)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn gap_derivatives_match_finite_differences() {
+        let k = kin();
+        let body = Body::new(Shape::Circle { radius: 0.01 }, Pose::default(), 0.0).unwrap();
+        let pose = Pose {
+            x: 0.085,
+            y: 0.24,
+            angle: 0.0,
+        };
+        let p = [1e-3, -2e-3, 0.3, 2e-3, 1e-3, -0.2];
+        let xi = 0.37;
+        let d = k.gap(&p, xi, &body, &pose);
+        let f = |q: &[f64; 7]| {
+            let pp = [q[0], q[1], q[2], q[3], q[4], q[5]];
+            k.gap(&pp, q[6], &body, &pose).v
+        };
+        let x0 = [p[0], p[1], p[2], p[3], p[4], p[5], xi];
+        let e = 1e-6;
+        for i in 0..7 {
+            let mut a = x0;
+            let mut b = x0;
+            a[i] += e;
+            b[i] -= e;
+            let fd = (f(&a) - f(&b)) / (2.0 * e);
+            assert!((d.g[i] - fd).abs() < 1e-8, "g[{i}] {} vs {fd}", d.g[i]);
+            let ga = k.gap(&[a[0], a[1], a[2], a[3], a[4], a[5]], a[6], &body, &pose);
+            let gb = k.gap(&[b[0], b[1], b[2], b[3], b[4], b[5]], b[6], &body, &pose);
+            for j in 0..7 {
+                let fd = (ga.g[j] - gb.g[j]) / (2.0 * e);
+                assert!(
+                    (d.h[i][j] - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "h[{i}][{j}] {} vs {fd}",
+                    d.h[i][j]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn interior_minimum_of_a_cylinder_between_nodes() {
+        let k = kin();
+        let body = Body::new(Shape::Circle { radius: 0.005 }, Pose::default(), 0.0).unwrap();
+        // cylinder left of the element, centred at its height 0.23 (ξ = 1/3)
+        let pose = Pose {
+            x: 0.1 - 0.0005 - 0.005 - 1e-4,
+            y: 0.23,
+            angle: 0.0,
+        };
+        let (xi, g) = k.interior_minimum(&[0.0; 6], &body, &pose).unwrap();
+        assert!((xi - 1.0 / 3.0).abs() < 1e-12, "{xi}");
+        assert!((g - 1e-4).abs() < 1e-12, "{g}");
+        // a half-plane along a straight element has no interior minimum
+        let plane = Body::new(Shape::HalfPlane, Pose::default(), 0.0).unwrap();
+        let tilted = Pose {
+            x: 0.0,
+            y: 0.0,
+            angle: -1.5,
+        };
+        assert!(k.interior_minimum(&[0.0; 6], &plane, &tilted).is_none());
+    }
+}
