@@ -10,6 +10,7 @@ __all__ = [
     "MechanismError",
     "ConvergenceError",
     "ObservabilityError",
+    "ContactError",
 ]
 
 
@@ -61,3 +62,14 @@ class ObservabilityError(FinrayError):
     """The observations cannot determine the unknown loads: fewer observed components than
     unknowns, an unknown the observed displacements do not depend on, or a rank-deficient /
     ill-conditioned least-squares problem (JᵀJ). The message names the unresolved unknowns."""
+
+
+class ContactError(FinrayError):
+    """A contact scene that cannot be solved as given: a body overlapping the finger at the
+    start (the message names the element and the depth), or a body pressing on a supported
+    point. Attribute ``solution``: the :class:`finray_rs.contact.ContactSolution` converged so
+    far (None when nothing was solved)."""
+
+    def __init__(self, message: str, solution=None):
+        super().__init__(message)
+        self.solution = solution

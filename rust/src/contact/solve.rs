@@ -67,8 +67,14 @@ pub struct ContactControl {
     /// equal travel steps whose ends are always states of the path
     pub steps: usize,
     pub newton: NewtonOptions,
-    /// gap tolerance as a fraction of the model size (bounding-box diagonal)
+    /// gap tolerance at the contact points, as a fraction of the model size (bounding-box
+    /// diagonal): |g| ≤ tol_gap · size where a point carries force, g ≥ −tol_gap · size at
+    /// every node and skin point
     pub tol_gap: f64,
+    /// largest overlap [m] allowed between contact points (the element's cubic skin against
+    /// the body); a deeper interior minimum gets a contact point. 0: 1e-3 of the thinnest
+    /// skin thickness (2 × offset), or 1e-6 of the model size if the offsets are 0
+    pub skin_tol: f64,
     /// smallest sub-step, as a fraction of one step, before the solve gives up
     pub min_step: f64,
     /// most converged states stored (a bound on the work)
@@ -82,6 +88,7 @@ impl Default for ContactControl {
             steps: 10,
             newton: NewtonOptions::default(),
             tol_gap: 1e-9,
+            skin_tol: 0.0,
             min_step: 1e-6,
             max_states: 100_000,
         }
@@ -105,6 +112,12 @@ impl ContactControl {
             return bad(format!(
                 "tol_gap must be in (0, 0.01), got {}",
                 self.tol_gap
+            ));
+        }
+        if !(self.skin_tol.is_finite() && self.skin_tol >= 0.0) {
+            return bad(format!(
+                "skin_tol must be finite and >= 0, got {}",
+                self.skin_tol
             ));
         }
         if !(self.min_step > 0.0 && self.min_step <= 1.0) {
@@ -171,12 +184,23 @@ pub struct ContactFailure {
     pub path: ContactPath,
 }
 
-/// Where a candidate sits: a surface node (index into `Surface::nodes`), or the interior
-/// minimum of the gap along a surface element (index into the surface's elements).
+/// Where a candidate sits: a surface node (index into `Surface::nodes`), or an inserted
+/// material point of an element's skin (index into `Multipliers::points`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Site {
     Node(usize),
-    Interior(usize),
+    Point(usize),
+}
+
+/// A material point of a surface element's skin at which contact is enforced, inserted where
+/// the skin's gap has an interior minimum that penetrates the body.
+#[derive(Clone, Copy, Debug)]
+struct SkinPoint {
+    body: usize,
+    /// surface element index
+    k: usize,
+    xi: f64,
+    lambda: f64,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -194,45 +218,43 @@ struct Candidate {
     free: [usize; 6],
 }
 
-/// The candidates at one state, the smallest gap to each body, and the smallest gap of the
-/// interior minima merged into a node.
+/// The candidates at one state and the smallest gap to each body.
 struct Candidates {
     list: Vec<Candidate>,
     min_gaps: Vec<f64>,
-    skin_min: f64,
 }
 
-/// Per-(body, site) multipliers that persist across iterations and steps, and the last ξ of
-/// each interior site.
+/// The multipliers (contact forces [N]) of every (body, surface node) and of the inserted
+/// skin points; they persist across iterations and steps.
+#[derive(Clone)]
 struct Multipliers {
     n_nodes: usize,
-    n_elements: usize,
-    values: Vec<f64>,
-    interior_xi: Vec<f64>,
+    nodes: Vec<f64>,
+    points: Vec<SkinPoint>,
 }
 
 impl Multipliers {
-    fn new(n_bodies: usize, n_nodes: usize, n_elements: usize) -> Self {
+    fn new(n_bodies: usize, n_nodes: usize) -> Self {
         Self {
             n_nodes,
-            n_elements,
-            values: vec![0.0; n_bodies * (n_nodes + n_elements)],
-            interior_xi: vec![0.5; n_bodies * n_elements],
+            nodes: vec![0.0; n_bodies * n_nodes],
+            points: Vec::new(),
         }
     }
-    fn index(&self, body: usize, site: Site) -> usize {
-        body * (self.n_nodes + self.n_elements)
-            + match site {
-                Site::Node(j) => j,
-                Site::Interior(k) => self.n_nodes + k,
-            }
-    }
     fn get(&self, body: usize, site: Site) -> f64 {
-        self.values[self.index(body, site)]
+        match site {
+            Site::Node(j) => self.nodes[body * self.n_nodes + j],
+            Site::Point(i) => self.points[i].lambda,
+        }
     }
     fn set(&mut self, body: usize, site: Site, v: f64) {
-        let i = self.index(body, site);
-        self.values[i] = v;
+        match site {
+            Site::Node(j) => self.nodes[body * self.n_nodes + j] = v,
+            Site::Point(i) => self.points[i].lambda = v,
+        }
+    }
+    fn all_finite(&self) -> bool {
+        self.nodes.iter().all(|v| v.is_finite()) && self.points.iter().all(|p| p.lambda.is_finite())
     }
 }
 
@@ -259,6 +281,9 @@ enum StepFailure {
         node: usize,
         gap: f64,
     },
+    /// the skin kept penetrating between its contact points by more than the allowed overlap
+    /// while the points were moved
+    Penetration,
 }
 
 impl std::fmt::Display for StepFailure {
@@ -269,6 +294,11 @@ impl std::fmt::Display for StepFailure {
             Self::NotFinite => write!(f, "a non-finite value appeared"),
             Self::Singular => write!(f, "the tangent became singular"),
             Self::Cycling => write!(f, "the active contact set kept changing (cycling)"),
+            Self::Penetration => write!(
+                f,
+                "the skin kept penetrating a body between its contact points (skin_tol) \
+                 while the points were moved"
+            ),
             Self::Supported { node, gap } => write!(
                 f,
                 "a body penetrates the skin at supported node {node} by {:.3e} m, which cannot move",
@@ -349,143 +379,77 @@ impl<'m> ContactProblem<'m> {
             .element_dofs(self.surface.elements[k].element, state)
     }
 
-    /// Every candidate at `state` with the bodies at travel `t`: each surface node, and each
-    /// element's interior minimum of the gap along its skin where there is one (a local
-    /// minimum of g over ξ ∈ (0, 1); a small object between two nodes touches there). With
-    /// the nodes, these are all the local minima of the gap along the skin, so g ≥ 0 at the
-    /// candidates is g ≥ 0 everywhere on it (within the tolerance: a point that carries force
-    /// keeps its ξ while the true minimum stays within half the tolerance of it).
-    ///
-    /// An interior minimum that runs into an end of its element hands its force to that
-    /// end's node (`lam` is updated), so the force never jumps as contact moves across nodes.
-    fn candidates(&self, state: &[f64], t: f64, lam: &mut Multipliers, gap_tol: f64) -> Candidates {
+    /// Every candidate at `state` with the bodies at travel `t`: each surface node and each
+    /// inserted skin point (fixed ξ: its gap is a smooth function of the dofs).
+    fn candidates(&self, state: &[f64], t: f64, lam: &Multipliers) -> Candidates {
         let mut list = Vec::new();
-        let mut skin_min = f64::INFINITY;
         let mut min_gaps = vec![f64::INFINITY; self.bodies.len()];
-        let n_nodes = self.surface.nodes.len();
-        // surface node index of each (surface element, end)
-        let mut node_site = vec![[usize::MAX; 2]; self.surface.elements.len()];
-        let els = self.model.elements();
-        for (j, &(node, _, _)) in self.surface.nodes.iter().enumerate() {
-            for (k, se) in self.surface.elements.iter().enumerate() {
-                for end in 0..2 {
-                    if els[se.element].nodes[end] == node {
-                        node_site[k][end] = j;
-                    }
+        let mut push = |body: usize, site: Site, k: usize, xi: f64| {
+            let mb = &self.bodies[body];
+            let p = self.element_dofs(k, state);
+            let d = self.kins[k].gap(&p, xi, &mb.body, &mb.pose(t));
+            let mut grad = [0.0; 6];
+            let mut hess = [[0.0; 6]; 6];
+            for i in 0..6 {
+                grad[i] = d.g[i];
+                for l in 0..6 {
+                    hess[i][l] = d.h[i][l];
                 }
+            }
+            min_gaps[body] = min_gaps[body].min(d.v);
+            list.push(Candidate {
+                body,
+                site,
+                k,
+                xi,
+                gap: d.v,
+                grad,
+                hess,
+                free: self.element_free(k),
+            });
+        };
+        for b in 0..self.bodies.len() {
+            for (j, &(_node, k, end)) in self.surface.nodes.iter().enumerate() {
+                push(b, Site::Node(j), k, end as f64);
             }
         }
+        for (i, sp) in lam.points.iter().enumerate() {
+            push(sp.body, Site::Point(i), sp.k, sp.xi);
+        }
+        Candidates { list, min_gaps }
+    }
+
+    /// The deepest interior minimum of the gap along each surface element's skin, per body,
+    /// where it lies below `depth` (negative: a penetration): (body, surface element, ξ, gap).
+    fn interior_penetrations(
+        &self,
+        state: &[f64],
+        t: f64,
+        depth: f64,
+    ) -> Vec<(usize, usize, f64, f64)> {
+        let mut out = Vec::new();
+        let els = self.model.elements();
         for (b, mb) in self.bodies.iter().enumerate() {
             let pose = mb.pose(t);
-            for (j, &(_node, k, end)) in self.surface.nodes.iter().enumerate() {
-                let p = self.element_dofs(k, state);
-                let xi = end as f64;
-                let d = self.kins[k].gap(&p, xi, &mb.body, &pose);
-                let mut grad = [0.0; 6];
-                let mut hess = [[0.0; 6]; 6];
-                for i in 0..6 {
-                    grad[i] = d.g[i];
-                    for l in 0..6 {
-                        hess[i][l] = d.h[i][l];
-                    }
-                }
-                min_gaps[b] = min_gaps[b].min(d.v);
-                list.push(Candidate {
-                    body: b,
-                    site: Site::Node(j),
-                    k,
-                    xi,
-                    gap: d.v,
-                    grad,
-                    hess,
-                    free: self.element_free(k),
-                });
-            }
             for k in 0..self.surface.elements.len() {
-                let site = Site::Interior(k);
                 let p = self.element_dofs(k, state);
                 let kin = &self.kins[k];
                 let l0 = els[self.surface.elements[k].element].geometry.l0;
-                let held = lam.get(b, site);
                 // φ is 1-Lipschitz and a skin point moves less than ~1.5 L0 along the element:
                 // an element whose end gaps both exceed that has no closer interior point.
                 let ends = [0.0, 1.0].map(|xi| kin.gap_along(&p, xi, &mb.body, &pose).v);
-                let far = ends[0].min(ends[1]) > 1.5 * l0 + kin.offset;
-                let found = if far && held == 0.0 {
-                    None
-                } else {
-                    kin.interior_minimum(&p, &mb.body, &pose)
-                };
-                // An interior minimum within a tenth of the gap tolerance of the nearer end is
-                // merged into that end's node: the two constraints are then one point to
-                // within the tolerance, and as two they only slow Newton down.
-                let found = match found {
-                    Some((xi, g)) => {
-                        let near = usize::from(xi > 0.5);
-                        if ends[near] - g <= 0.1 * gap_tol {
-                            skin_min = skin_min.min(g);
-                            lam.interior_xi[b * self.surface.elements.len() + k] = xi;
-                            None
-                        } else {
-                            Some((xi, g))
-                        }
-                    }
-                    None => None,
-                };
-                let Some((xm, gm)) = found else {
-                    if held != 0.0 {
-                        let xi_last = lam.interior_xi[b * self.surface.elements.len() + k];
-                        let j = node_site[k][usize::from(xi_last > 0.5)];
-                        let to = Site::Node(j);
-                        lam.set(b, to, lam.get(b, to) + held);
-                        lam.set(b, site, 0.0);
-                    }
+                if ends[0].min(ends[1]) > 1.5 * l0 + kin.offset {
+                    continue;
+                }
+                let Some((xi, g)) = kin.interior_minimum(&p, &mb.body, &pose) else {
                     continue;
                 };
-                // A point that carries force keeps its ξ (a material point of the skin) while
-                // the minimum stays within half the tolerance of its gap: the constraint is
-                // then smooth in the dofs and Newton converges quadratically, where a closest
-                // point that slides along a skin lying nearly parallel to the body (a flat,
-                // ill-determined minimum) makes the iterates cycle. Beyond that it moves.
-                let slot = b * self.surface.elements.len() + k;
-                let mut xi = xm;
-                if held > 0.0 {
-                    let frozen = lam.interior_xi[slot];
-                    let gf = kin.gap_along(&p, frozen, &mb.body, &pose).v;
-                    if gm >= gf - 0.5 * gap_tol {
-                        xi = frozen;
-                    }
+                if g < depth {
+                    out.push((b, k, xi, g));
                 }
-                skin_min = skin_min.min(gm);
-                lam.interior_xi[slot] = xi;
-                let d = kin.gap(&p, xi, &mb.body, &pose);
-                let mut grad = [0.0; 6];
-                let mut hess = [[0.0; 6]; 6];
-                for i in 0..6 {
-                    grad[i] = d.g[i];
-                    for l in 0..6 {
-                        hess[i][l] = d.h[i][l];
-                    }
-                }
-                min_gaps[b] = min_gaps[b].min(d.v);
-                list.push(Candidate {
-                    body: b,
-                    site,
-                    k,
-                    xi,
-                    gap: d.v,
-                    grad,
-                    hess,
-                    free: self.element_free(k),
-                });
             }
         }
-        let _ = n_nodes;
-        Candidates {
-            list,
-            min_gaps,
-            skin_min,
-        }
+        out
     }
 
     /// Newton on equilibrium and the contact conditions at travel `t`, from `state` and the
@@ -513,26 +477,18 @@ impl<'m> ContactProblem<'m> {
             let Candidates {
                 list: cands,
                 min_gaps,
-                skin_min,
-            } = self.candidates(state, t, lam, gap_tol);
-            // active set: λ − r g > 0 (λ of a new candidate is 0); the others carry no force.
-            // An interior minimum enters only once it penetrates by 0.9 of the tolerance: where
-            // the skin lies nearly parallel to the body its shallow minimum wanders along the
-            // element, and taking it in at g < 0 makes the set flip between iterates.
+            } = self.candidates(state, t, lam);
+            // active set: λ − r g > 0 (λ of a new candidate is 0); the others carry no force
             let mut active: Vec<usize> = Vec::new();
             for (i, c) in cands.iter().enumerate() {
                 let l = lam.get(c.body, c.site);
-                let shift = match c.site {
-                    Site::Interior(_) if l == 0.0 => 0.9 * gap_tol,
-                    _ => 0.0,
-                };
-                if l - self.r * (c.gap + shift) > 0.0 {
+                if l - self.r * c.gap > 0.0 {
                     let reach: f64 = (0..6)
                         .filter(|&q| c.free[q] != NOT_FREE)
                         .map(|q| c.grad[q].abs())
                         .sum();
                     if reach == 0.0 {
-                        if c.gap < -tol_gap {
+                        if c.gap < -gap_tol {
                             let node = self.model.elements()[self.surface.elements[c.k].element]
                                 .nodes[c.xi as usize];
                             return Err(StepFailure::Supported { node, gap: c.gap });
@@ -545,12 +501,8 @@ impl<'m> ContactProblem<'m> {
                     lam.set(c.body, c.site, 0.0);
                 }
             }
-            // multipliers of sites that are no longer candidates (an interior minimum that
-            // moved to a node) are released
-            for c in lam.values.iter_mut() {
-                if !c.is_finite() {
-                    return Err(StepFailure::NotFinite);
-                }
+            if !lam.all_finite() {
+                return Err(StepFailure::NotFinite);
             }
             let keys: Vec<(usize, Site)> = active
                 .iter()
@@ -693,8 +645,7 @@ impl<'m> ContactProblem<'m> {
                 .zip(&ws.disp_weight)
                 .map(|(d, w)| (d * w).abs())
                 .fold(0.0, f64::max);
-            let gaps_ok = skin_min >= -1.5 * gap_tol
-                && cands.iter().all(|c| c.gap >= -gap_tol)
+            let gaps_ok = cands.iter().all(|c| c.gap >= -gap_tol)
                 && active.iter().all(|&i| cands[i].gap.abs() <= gap_tol);
             // λ ≥ 0 to the force tolerance: where the gap and the force both vanish (a beam
             // lying flat on a table beyond its contact edge) either set is exact, and the
@@ -721,11 +672,7 @@ impl<'m> ContactProblem<'m> {
                     .enumerate()
                     .map(|(d, &f)| if f { ws.fint[d] - fc[d] } else { 0.0 })
                     .collect();
-                let penetration = cands
-                    .iter()
-                    .map(|c| -c.gap)
-                    .fold(-skin_min, f64::max)
-                    .max(0.0);
+                let penetration = cands.iter().map(|c| (-c.gap).max(0.0)).fold(0.0, f64::max);
                 return Ok(Converged {
                     iterations: it,
                     residual: rel,
@@ -753,6 +700,80 @@ impl<'m> ContactProblem<'m> {
         Err(StepFailure::Iterations(f64::NAN))
     }
 
+    /// One converged state at travel `t`: Newton with the current skin points, then a
+    /// search along every element's skin; where an interior minimum of the gap penetrates by
+    /// more than half the tolerance a material point is inserted there and Newton resumes.
+    /// Points that carried no force at the start of the step are dropped first.
+    fn settle(
+        &self,
+        ws: &mut Workspace,
+        state: &mut [f64],
+        lam: &mut Multipliers,
+        t: f64,
+        ctl: &ContactControl,
+    ) -> std::result::Result<Converged, StepFailure> {
+        const MAX_ROUNDS: usize = 20;
+        lam.points.retain(|p| p.lambda > 0.0);
+        let skin_tol = self.skin_tol(ctl);
+        let mut iterations = 0;
+        for _ in 0..MAX_ROUNDS {
+            let mut c = self.newton(ws, state, lam, t, &ctl.newton, ctl.tol_gap)?;
+            iterations += c.iterations;
+            let deep = self.interior_penetrations(state, t, -skin_tol);
+            if deep.is_empty() {
+                // the overlap between the points, reported with the state
+                for (_, _, _, g) in self.interior_penetrations(state, t, 0.0) {
+                    c.penetration = c.penetration.max(-g);
+                }
+                c.iterations = iterations;
+                return Ok(c);
+            }
+            for (body, k, xi, _) in deep {
+                // The nearest point of the element (within 0.15 of its length) moves halfway
+                // to the minimum, keeping its force; else a new point is inserted there. The
+                // point's own force moves the minimum: the map from a point to the minimum it
+                // leaves has slope near −1 (pushing at ξ bends the skin so that the lowest
+                // point jumps to the other side), so a full move oscillates and the half
+                // move, an averaged fixed-point iteration, settles at once. A skin wrapped on
+                // a body within one element dips on both sides of a point: two points.
+                let nearest = lam
+                    .points
+                    .iter_mut()
+                    .filter(|sp| sp.body == body && sp.k == k)
+                    .min_by(|a, b| (a.xi - xi).abs().total_cmp(&(b.xi - xi).abs()));
+                match nearest {
+                    Some(sp) if (sp.xi - xi).abs() < 0.15 => sp.xi = 0.5 * (sp.xi + xi),
+                    _ => lam.points.push(SkinPoint {
+                        body,
+                        k,
+                        xi,
+                        lambda: 0.0,
+                    }),
+                }
+            }
+        }
+        Err(StepFailure::Penetration)
+    }
+
+    /// The allowed overlap between contact points [m] (see [`ContactControl::skin_tol`]).
+    fn skin_tol(&self, ctl: &ContactControl) -> f64 {
+        if ctl.skin_tol > 0.0 {
+            return ctl.skin_tol;
+        }
+        let thinnest = self
+            .surface
+            .elements
+            .iter()
+            .map(|se| 2.0 * se.offset)
+            .filter(|&h| h > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        if thinnest.is_finite() {
+            1e-3 * thinnest
+        } else {
+            1e-6 * self.model.size()
+        }
+    }
+
     fn point(&self, c: &Candidate, state: &[f64], t: f64, lam: &Multipliers) -> ContactPoint {
         let el = self.surface.elements[c.k].element;
         let p = self.element_dofs(c.k, state);
@@ -764,7 +785,7 @@ impl<'m> ContactProblem<'m> {
             element: el,
             node: match c.site {
                 Site::Node(j) => Some(self.surface.nodes[j].0),
-                Site::Interior(_) => None,
+                Site::Point(_) => None,
             },
             xi: c.xi,
             s: self.surface.arc_length(self.model, c.k, c.xi),
@@ -789,31 +810,37 @@ impl<'m> ContactProblem<'m> {
         let mut ws = Workspace::new(model);
         let mut path = ContactPath::default();
         let mut state = vec![0.0; model.n_dofs()];
-        let mut lam = Multipliers::new(
-            self.bodies.len(),
-            self.surface.nodes.len(),
-            self.surface.elements.len(),
-        );
-        // the start: no body may overlap the skin
+        let mut lam = Multipliers::new(self.bodies.len(), self.surface.nodes.len());
+        // the start: no body may overlap the skin (at a node or between nodes)
         let gap_tol = ctl.tol_gap * model.size();
-        let cands = self.candidates(&state, 0.0, &mut lam, gap_tol).list;
-        if let Some(c) = cands
+        let mut overlaps: Vec<(usize, usize, f64)> = self
+            .candidates(&state, 0.0, &lam)
+            .list
             .iter()
-            .filter(|c| c.gap < -gap_tol)
-            .min_by(|a, b| a.gap.total_cmp(&b.gap))
+            .map(|c| (c.body, c.k, c.gap))
+            .collect();
+        overlaps.extend(
+            self.interior_penetrations(&state, 0.0, -gap_tol)
+                .into_iter()
+                .map(|(b, k, _, g)| (b, k, g)),
+        );
+        if let Some(&(body, k, gap)) = overlaps
+            .iter()
+            .filter(|c| c.2 < -gap_tol)
+            .min_by(|a, b| a.2.total_cmp(&b.2))
         {
-            let el = self.surface.elements[c.k].element;
+            let el = self.surface.elements[k].element;
             return fail(
                 Error::Contact(format!(
-                    "body {} overlaps the skin of element {el} by {:.4e} m at the start \
+                    "body {body} overlaps the skin of element {el} by {:.4e} m at the start \
                      (travel 0): move it out of the finger before the solve",
-                    c.body, -c.gap
+                    -gap
                 )),
                 path,
             );
         }
         let step0 = ctl.travel / ctl.steps as f64;
-        match self.newton(&mut ws, &mut state, &mut lam, 0.0, &ctl.newton, ctl.tol_gap) {
+        match self.settle(&mut ws, &mut state, &mut lam, 0.0, ctl) {
             Ok(c) => record(&mut path, 0.0, &state, c),
             Err(e) => return fail(Error::Convergence(format!("at travel 0: {e}")), path),
         }
@@ -837,15 +864,8 @@ impl<'m> ContactProblem<'m> {
                 t + h
             };
             let mut trial = state.clone();
-            let saved = lam.values.clone();
-            match self.newton(
-                &mut ws,
-                &mut trial,
-                &mut lam,
-                t_new,
-                &ctl.newton,
-                ctl.tol_gap,
-            ) {
+            let saved = lam.clone();
+            match self.settle(&mut ws, &mut trial, &mut lam, t_new, ctl) {
                 Ok(c) => {
                     let its = c.iterations;
                     path.n_iterations += its;
@@ -860,7 +880,7 @@ impl<'m> ContactProblem<'m> {
                     }
                 }
                 Err(e) => {
-                    lam.values = saved;
+                    lam = saved;
                     path.n_cuts += 1;
                     h = 0.5 * (t_new - t);
                     if h < ctl.min_step * step0 {

@@ -2,6 +2,7 @@
 //! (scalars to arrays, support names to masks) lives in the Python package, the numerics in
 //! the crate. Errors become the exceptions of `finray_rs.errors`.
 
+mod contact;
 mod sensing;
 
 use std::sync::Arc;
@@ -476,5 +477,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     batch::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     sensing::register(m)?;
+    contact::register(m)?;
     Ok(())
 }

@@ -38,6 +38,7 @@ fn in_frame(k: usize, e: Error) -> Error {
         Error::InvalidOption(m) => Error::InvalidOption(p(m)),
         Error::Convergence(m) => Error::Convergence(p(m)),
         Error::Unobservable(m) => Error::Unobservable(p(m)),
+        Error::Contact(m) => Error::Contact(p(m)),
         Error::Mechanism { node, dof, detail } => Error::Mechanism {
             node,
             dof,
