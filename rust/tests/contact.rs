@@ -28,11 +28,12 @@ fn total_force(p: &ContactPath, k: usize) -> [f64; 2] {
     })
 }
 
-/// Every converged state satisfies the contact conditions it reports.
-fn check_conditions(p: &ContactPath, gap_tol: f64) {
+/// Every converged state satisfies the contact conditions it reports: the gap at each contact
+/// point within `gap_tol`, the overlap anywhere within `overlap_tol`.
+fn check_conditions(p: &ContactPath, gap_tol: f64, overlap_tol: f64) {
     for k in 0..p.states.len() {
         assert!(
-            p.penetrations[k] <= gap_tol,
+            p.penetrations[k] <= overlap_tol,
             "state {k}: penetration {}",
             p.penetrations[k]
         );
@@ -80,10 +81,11 @@ fn cylinder_between_nodes_gives_the_cantilever_stiffness_at_the_contact_point() 
     let ctl = ContactControl {
         travel: delta,
         steps: 4,
+        skin_tol: 1e-12,
         ..Default::default()
     };
     let p = problem.solve(&ctl).map_err(|f| f.error).unwrap();
-    check_conditions(&p, 1e-9 * m.size());
+    check_conditions(&p, 1e-9 * m.size(), 1e-12);
     let k = p.states.len() - 1;
     assert_eq!(p.contacts[k].len(), 1, "{:?}", p.contacts[k]);
     let c = p.contacts[k][0];
@@ -140,7 +142,7 @@ fn sloping_cantilever_on_a_rising_table_touches_with_its_tip() {
         ..Default::default()
     };
     let p = problem.solve(&ctl).map_err(|f| f.error).unwrap();
-    check_conditions(&p, 1e-9 * m.size());
+    check_conditions(&p, 1e-9 * m.size(), 1e-9 * m.size());
     for k in 1..p.states.len() {
         let t = p.travel[k];
         let force = total_force(&p, k)[1];
