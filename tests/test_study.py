@@ -67,7 +67,7 @@ def test_report_has_the_papers_table_layout_and_every_file(tmp_path):
     results = {"crossbeams": sweep([p for _, p in studies["crossbeams"]], FORCES, elems_per_segment=2)}
     path = write_report(studies, results, tmp_path)
     text = path.read_text()
-    assert "| node | 0.2 N | 0.4 N | mean | SD |" in text
+    assert "| node | |d| [mm] at 0.2 N | |d| [mm] at 0.4 N | mean [mm] | SD [mm] |" in text
     d = results["crossbeams"][0]["displacement"][1]
     mean_mm = np.mean([v * 1e3 for v in d])
     sd_mm = np.std([v * 1e3 for v in d])

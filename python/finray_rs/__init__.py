@@ -4,7 +4,7 @@ Force -> deformation: build a :class:`Model` (any planar frame) or a :class:`Fin
 then ``solve`` it under loads to get the large-deformation equilibrium path as numpy arrays.
 """
 
-from ._core import __version__
+from ._version import __version__
 from .errors import (
     ConvergenceError,
     FinrayError,
@@ -19,6 +19,8 @@ from .finray import FinRay
 from .joints import JointFinRay
 from .model import SUPPORT_TYPES, Model
 from .solution import Solution
+from .solution_io import load_solution
+from .plot_frame import plot
 from .sensing import ForceEstimator, solve_prescribed
 from .cli import main
 from .stability import CriticalPoint, MaxAllowableForce
@@ -27,6 +29,8 @@ __all__ = [
     "__version__",
     "Model",
     "Solution",
+    "load_solution",
+    "plot",
     "CriticalPoint",
     "MaxAllowableForce",
     "FinRay",

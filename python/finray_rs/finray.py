@@ -1,4 +1,4 @@
-"""`FinRay`: the Fin-Ray finger of shared/SCENES.md §1 (the paper's Section III)."""
+"""`FinRay`: the Fin-Ray finger of docs/scenes.md §1 (the paper's Section III)."""
 
 from __future__ import annotations
 
@@ -16,6 +16,17 @@ __all__ = ["FinRay"]
 
 MemberValue = Union[float, Mapping[str, float]]
 _MEMBER_KEYS = ("contact", "back", "ribs")
+
+
+def force_vector(force) -> np.ndarray:
+    """(2,) force (fx, fy) [N] from a magnitude F (-> (F, 0), along +x) or a 2-vector."""
+    arr = np.asarray(force, dtype=float) if not isinstance(force, str) else None
+    if arr is None or arr.shape not in ((), (2,)):
+        raise ModelError(f"force must be a magnitude in N (along +x) or a vector (fx, fy) in N, got {force!r}")
+    vec = np.array([float(arr), 0.0]) if arr.shape == () else arr.copy()
+    if not np.all(np.isfinite(vec)):
+        raise ModelError(f"force must be finite, got {force!r}")
+    return vec
 
 
 def _member_params(name: str, value: MemberValue, default: float) -> dict:
@@ -129,18 +140,32 @@ class FinRay:
             raise ModelError(f"node i must be an int in 0..{k + 1} (1..{k} are the rib junctions), got {i!r}")
         return int(self.contact_junctions[i])
 
-    def point_load(self, i: int, force: float) -> np.ndarray:
-        """(n, 3) loads: a dead force (force [N], 0) at Ci, pushing toward the back side."""
+    def point_load(self, i: int, force) -> np.ndarray:
+        """(n, 3) loads: a dead force at contact junction Ci (``i`` = 0..k+1, see :meth:`node`).
+
+        ``force``: a magnitude F [N] = the force (F, 0) along +x, pushing the contact side
+        toward the back side (the paper's load); or a vector (fx, fy) [N] in the finger's
+        frame (x right, y up)."""
         loads = np.zeros((len(self.nodes), 3))
-        loads[self.node(i), 0] = float(force)
+        loads[self.node(i), :2] = force_vector(force)
         return loads
 
-    def solve(self, node: int, force: float, **options) -> Solution:
-        """Equilibrium under ``force`` [N] at contact junction ``node`` (see Model.solve)."""
+    def solve(self, node: int, force, **options) -> Solution:
+        """Equilibrium under a dead force at contact junction C_node (see Model.solve).
+
+        ``node`` is the paper's "node i": 1..k the rib junctions C1..Ck counted from the base,
+        0 the clamped C0, k + 1 the tip T (mesh index: :meth:`node`). ``force``: a magnitude
+        F [N] applied along +x (toward the back side), or a vector (fx, fy) [N]."""
         return self.model.solve(self.point_load(node, force), **options)
 
+    def plot(self, solution=None, **options):
+        """Draw the finger (and a solution's deformed state): :func:`finray_rs.plot_frame.plot`."""
+        from .plot_frame import plot
+
+        return plot(self, solution, **options)
+
     def max_allowable_force(self, i: int, **options):
-        """Maximum allowable force at contact junction Ci (SCENES.md section 1).
+        """Maximum allowable force at contact junction Ci (docs/scenes.md §1).
 
         The smallest force F on the path of a dead load (F, 0) at Ci at which the tangent of
         the constrained finger stops being positive definite (a limit point: collapse, or a

@@ -172,12 +172,14 @@ class JointFinRay:
         """Node index of contact-side junction Ci (0 = C0, k + 1 = T)."""
         return self.finger.node(i)
 
-    def point_load(self, i: int, force: float) -> np.ndarray:
-        """(n, 3) loads: the dead force (force [N], 0) at Ci."""
+    def point_load(self, i: int, force) -> np.ndarray:
+        """(n, 3) loads: the dead force at Ci: a magnitude F [N] = (F, 0), or (fx, fy) [N]."""
+        from .finray import force_vector
+
         loads = np.zeros((len(self.nodes), 3))
-        loads[self.node(i), 0] = float(force)
+        loads[self.node(i), :2] = force_vector(force)
         return loads
 
-    def solve(self, node: int, force: float, **options) -> Solution:
+    def solve(self, node: int, force, **options) -> Solution:
         """Equilibrium under ``force`` [N] at contact junction ``node`` (see Model.solve)."""
         return self.model.solve(self.point_load(node, force), **options)

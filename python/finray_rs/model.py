@@ -108,15 +108,21 @@ class Model:
             if rel.shape != (m, 2) or rel.dtype != bool:
                 raise ModelError(f"releases must be a bool array of shape ({m}, 2), got {rel.dtype} {rel.shape}")
             rel = np.ascontiguousarray(rel)
+        self._sections = {
+            "E": _per_element("E", E, m).copy(),
+            "A": _per_element("A", A, m).copy(),
+            "I": _per_element("I", I, m).copy(),
+            "shear": None if shear is None else _per_element("shear", shear, m).copy(),
+        }
         self._core = _core.Model(
             nodes,
             elements_arr,
-            _per_element("E", E, m),
-            _per_element("A", A, m),
-            _per_element("I", I, m),
+            self._sections["E"],
+            self._sections["A"],
+            self._sections["I"],
             _support_mask(supports, n),
             rel,
-            None if shear is None else _per_element("shear", shear, m),
+            self._sections["shear"],
         )
         self._nodes = nodes
         self._elements = elements_arr
@@ -422,5 +428,31 @@ class Model:
         """(m, 3) local forces (N [N], M1 [N m], M2 [N m]) of each element at a state."""
         return self._core.local_forces(self._state(state))
 
+    def __reduce__(self):
+        """Pickle as the constructor's arguments: the copy is rebuilt (validated, pattern and
+        symbolic factorization computed again) and solves exactly like the original."""
+        return (_rebuild_model, (self.description(),))
+
+    def description(self) -> dict:
+        """The constructor's arguments as arrays: ``nodes`` (n, 2), ``elements`` (m, 2),
+        ``E``, ``A``, ``I``, ``shear`` (m,) or None, ``supports`` (n, 3) bool, ``releases``
+        (m, 2) bool; ``Model(**d)`` rebuilds the model."""
+        sec = self._sections
+        return {"nodes": self._nodes.copy(), "elements": self._elements.copy(),
+                "E": sec["E"].copy(), "A": sec["A"].copy(), "I": sec["I"].copy(),
+                "shear": None if sec["shear"] is None else sec["shear"].copy(),
+                "supports": self._fixed.copy(), "releases": self._releases.copy()}
+
+    def plot(self, solution=None, **options):
+        """Draw the frame (and a solution's deformed state): see :func:`finray_rs.plot_frame.plot`."""
+        from .plot_frame import plot
+
+        return plot(self, solution, **options)
+
     def __repr__(self) -> str:
         return f"Model(n_nodes={self.n_nodes}, n_elements={self.n_elements}, n_free_dofs={self.n_free_dofs})"
+
+
+def _rebuild_model(description: dict) -> "Model":
+    """Unpickle a :class:`Model` from :meth:`Model.description`."""
+    return Model(**description)

@@ -39,6 +39,9 @@ def describe_finger(finray) -> str:
 
 
 def _new_figure(**kwargs):
+    from ._mpl import require_matplotlib
+
+    require_matplotlib()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -49,7 +52,9 @@ def _new_figure(**kwargs):
 
 def _force_colors(n: int):
     """``n`` colours from dark to light along viridis (the light end kept readable)."""
-    import matplotlib
+    from ._mpl import require_matplotlib
+
+    matplotlib = require_matplotlib()
 
     cmap = matplotlib.colormaps["viridis"]
     if n == 1:
@@ -80,8 +85,20 @@ def _normalize(solutions, forces):
     return sols, forces
 
 
+def _width(obj) -> float:
+    """A length scale [m]: a finger's base width, else the model's bounding-box width/height."""
+    w = getattr(obj, "width", None)
+    if w is not None:
+        return float(w)
+    nodes = np.asarray(obj.nodes, dtype=float)
+    span = nodes.max(axis=0) - nodes.min(axis=0)
+    return float(max(span.max(), 1e-12))
+
+
 def _draw_ground(ax, finray) -> None:
-    """Hatched base line under the clamped supports C0 and B0 (y = 0)."""
+    """Hatched base line under the clamped supports C0 and B0 (y = 0); only for a finger."""
+    if getattr(finray, "width", None) is None:
+        return
     w = float(finray.width) * _MM
     x0, x1 = -0.08 * w, 1.08 * w
     ax.plot([x0, x1], [0.0, 0.0], color="0.2", linewidth=1.4, zorder=2, solid_capstyle="butt")
@@ -122,8 +139,10 @@ def plot_deformed(
 
     Parameters
     ----------
-    finray : FinRay
-        The finger; its ``nodes`` (n, 2) [m] and ``elements`` (m, 2) are used.
+    finray : FinRay or Model
+        The finger (or any :class:`finray_rs.Model`); its ``nodes`` (n, 2) [m] and
+        ``elements`` (m, 2) are used. For a Model there is no base line and ``node`` is a
+        mesh node index.
     solutions : Solution, sequence of Solution, or mapping ``{force_N: Solution}``
         Each solution's deformed shape is drawn as the element chords between the
         deformed node positions ``nodes + scale * displacements[:, :2]``.  ``None``
@@ -171,9 +190,14 @@ def plot_deformed(
 
     nodes = np.asarray(finray.nodes, dtype=float)
     elements = np.asarray(finray.elements, dtype=int)
-    loaded = finray.node(node) if node is not None else None
+    if node is None:
+        loaded = None
+    elif hasattr(finray, "node"):
+        loaded = finray.node(node)  # a finger: node = contact junction Ci
+    else:
+        loaded = int(node)  # any model: node = the mesh node index
     fmax = max((abs(f) for f in forces), default=0.0) if forces is not None else 0.0
-    arrow_len = 0.35 * float(finray.width) * _MM  # mm, for the largest force
+    arrow_len = 0.35 * _width(finray) * _MM  # mm, for the largest force
 
     _draw_ground(ax, finray)
     if undeformed:

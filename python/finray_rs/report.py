@@ -25,7 +25,7 @@ def _row_stats(values_mm):
 
 def _design_table(res: dict) -> list[str]:
     forces = res["forces"]
-    head = "| node | " + " | ".join(f"{f:g} N" for f in forces) + " | mean | SD |"
+    head = "| node | " + " | ".join(f"|d| [mm] at {f:g} N" for f in forces) + " | mean [mm] | SD [mm] |"
     lines = [head, "|" + "---|" * (len(forces) + 3)]
     for i in sorted(res["displacement"], key=int):
         row = res["displacement"][i]
@@ -37,14 +37,14 @@ def _design_table(res: dict) -> list[str]:
 
 def _stiffness_table(studies: dict, results: dict) -> list[str]:
     kmax = max(r["n_crossbeams"] for rs in results.values() for r in rs)
-    lines = ["| study | design | " + " | ".join(f"node {i}" for i in range(1, kmax + 1)) + " |",
+    lines = ["| study | design | " + " | ".join(f"node {i} [N/mm]" for i in range(1, kmax + 1)) + " |",
              "|" + "---|" * (kmax + 2)]
     for study, variants in studies.items():
         for (label, _), res in zip(variants, results[study]):
             cells = []
             for i in range(1, kmax + 1):
                 s = res["stiffness"].get(i)
-                cells.append("" if i > res["n_crossbeams"] else ("N.A." if s is None else f"{s:.1f}"))
+                cells.append("" if i > res["n_crossbeams"] else ("N.A." if s is None else f"{s / 1e3:.3f}"))
             lines.append(f"| {study} | {label} | " + " | ".join(cells) + " |")
     return lines
 
@@ -58,99 +58,135 @@ def _allowable_table(studies: dict, results: dict) -> list[str]:
             cells = []
             for i in range(1, res["n_crossbeams"] + 1):
                 a = res["allowable"][i]
-                cells.append(f"none up to d = {a['searched_to'] * 1e3:.0f} mm" if a["force"] is None
-                             else f"{a['force']:.3f} ({a['kind']}, {a['displacement'] * 1e3:.1f} mm)")
+                cells.append(f"none up to |d| = {a['searched_to'] * 1e3:.0f} mm" if a["force"] is None
+                             else f"{a['force']:.3f} ({a['kind']}, |d| {a['displacement'] * 1e3:.1f} mm)")
             d = res.get("design_allowable")
             summary = "none found" if d is None else f"**{d['force']:.3f}** at node {d['node']}"
             rows.append(f"| {study} | {label} | {summary} | " + " | ".join(cells) + " |")
     if not rows:
         return []
     kmax = max(r["n_crossbeams"] for rs in results.values() for r in rs)
-    return ["| study | design | finger [N] | " + " | ".join(f"node {i}: F [N] (kind, d there)" for i in range(1, kmax + 1)) + " |",
+    return ["| study | design | finger [N] | " + " | ".join(f"node {i}: F [N] (kind, |d| [mm] there)" for i in range(1, kmax + 1)) + " |",
             "|" + "---|" * (kmax + 3), *rows]
 
 
-def _figures(studies: dict, results: dict, out: Path, shape_node: int) -> list[str]:
-    import matplotlib
+_COLORS = ["#440154", "#31688e", "#35b779", "#b5de2b", "#fde725"]
+_MARKERS = ["o", "s", "^", "D", "v"]
 
-    matplotlib.use("Agg")
+
+def _new_figure(**kwargs):
+    from ._mpl import require_matplotlib
+
+    require_matplotlib()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    written = []
-    colors = ["#440154", "#31688e", "#35b779", "#b5de2b", "#fde725"]
-    for study, variants in studies.items():
-        rs = results[study]
-        fig = Figure(figsize=(3.2 * len(rs), 4.2), constrained_layout=True)
-        axes = fig.subplots(1, len(rs), sharey=True, squeeze=False)[0]
-        for ax, (label, _), res in zip(axes, variants, rs):
-            nodes = np.array(res["nodes"]) * 1e3
-            el = np.array(res["elements"])
-            ax.plot(nodes[el].transpose(1, 0, 2)[..., 0], nodes[el].transpose(1, 0, 2)[..., 1], color="0.75", lw=0.8)
-            for f, pos, c in zip(res["forces"], res["shapes"], colors):
-                if pos is None:
-                    continue
-                p = np.array(pos) * 1e3
-                seg = p[el]
-                ax.plot(seg[..., 0].T, seg[..., 1].T, color=c, lw=1.2)
-                ax.plot([], [], color=c, label=f"{f:g} N")
-            ax.set_title(f"{study}: {label}")
-            ax.set_aspect("equal")
-            ax.set_xlabel("x [mm]")
-            ax.grid(alpha=0.3)
-        axes[0].set_ylabel("y [mm]")
-        axes[-1].legend(loc="upper right", fontsize=8, title=f"F at node {shape_node}")
-        path = out / f"shapes_{study.replace(' ', '_')}.png"
-        fig.savefig(path, dpi=120)
-        written.append(path.name)
+    fig = Figure(layout="constrained", **kwargs)
+    FigureCanvasAgg(fig)
+    return fig
 
-    fig = Figure(figsize=(4.0 * len(studies), 3.6), constrained_layout=True)
-    axes = fig.subplots(1, len(studies), squeeze=False)[0]
-    for ax, (study, variants) in zip(axes, studies.items()):
-        for (label, _), res, c in zip(variants, results[study], colors):
-            curve = res["curve"].get(shape_node)
-            if curve:
-                f, d = np.array(curve).T
-                ax.plot(d * 1e3, f, "-o", ms=2.5, color=c, label=label)
-        ax.set_title(study)
-        ax.set_xlabel(f"|d| at node {shape_node} [mm]")
-        ax.set_ylabel("F [N]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    path = out / "force_displacement.png"
-    fig.savefig(path, dpi=120)
-    written.append(path.name)
 
-    fig = Figure(figsize=(6.5, 4.2), constrained_layout=True)
-    ax = fig.subplots()
-    has_allowable = False
-    for (study, variants), c in zip(studies.items(), colors):
-        for (label, _), res in zip(variants, results[study]):
-            s = res["stiffness"].get(shape_node)
-            a = res.get("design_allowable")
-            if s is None:
+def shapes_figure(study: str, variants, rs, shape_node: int):
+    """Deformed shapes of one study's designs (x, y [mm]) under each force at ``shape_node``."""
+    fig = _new_figure(figsize=(3.2 * len(rs), 4.4))
+    axes = fig.subplots(1, len(rs), sharey=True, squeeze=False)[0]
+    for ax, (label, _), res in zip(axes, variants, rs):
+        nodes = np.array(res["nodes"]) * 1e3
+        el = np.array(res["elements"])
+        ax.plot(nodes[el][..., 0].T, nodes[el][..., 1].T, color="0.75", lw=0.8)
+        for f, pos, c in zip(res["forces"], res["shapes"], _COLORS):
+            if pos is None:
                 continue
-            y = a["force"] if a else None
-            if y is not None:
-                has_allowable = True
-                ax.scatter(s, y, color=c)
-                ax.annotate(f"{study}: {label}", (s, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            seg = (np.array(pos) * 1e3)[el]
+            ax.plot(seg[..., 0].T, seg[..., 1].T, color=c, lw=1.2)
+        ax.set_title(f"{study}: {label}", fontsize="medium")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [mm]")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("y [mm]")
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color="0.75", lw=0.8, label="undeformed")]
+    handles += [Line2D([], [], color=c, lw=1.2, label=f"{f:g} N")
+                for f, c in zip(rs[0]["forces"], _COLORS)]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False,
+               title=f"dead force F along +x at node {shape_node}", fontsize="small")
+    return fig
+
+
+def force_displacement_figure(studies: dict, results: dict, shape_node: int):
+    """F [N] against |d| [mm] at ``shape_node`` per design: the traced path up to its critical
+    point (marked ×: the maximum allowable force at that node), else the load-control path."""
+    fig = _new_figure(figsize=(4.0 * len(studies), 4.0))
+    axes = fig.subplots(1, len(studies), squeeze=False)[0]
+    any_cp = False
+    for ax, (study, variants) in zip(axes, studies.items()):
+        for (label, _), res, c in zip(variants, results[study], _COLORS):
+            path = res.get("path", {}).get(shape_node) or res.get("path", {}).get(str(shape_node))
+            curve = path or res["curve"].get(shape_node)
+            if not curve:
+                continue
+            f, d = np.array(curve).T
+            ax.plot(d * 1e3, f, "-", lw=1.4, color=c, label=label)
+            a = res.get("allowable", {}).get(shape_node)
+            if path and a and a["force"] is not None:
+                any_cp = True
+                ax.plot(a["displacement"] * 1e3, a["force"], "x", ms=8, mew=2, color=c)
+        ax.set_title(study, fontsize="medium")
+        ax.set_xlabel(f"|d| at node {shape_node} [mm]")
+        ax.set_ylabel(f"F at node {shape_node} [N]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+    if any_cp:
+        fig.suptitle("× = critical point (maximum allowable force at this node); curves traced by arc length",
+                     fontsize="small")
+    return fig
+
+
+def summary_figure(studies: dict, results: dict, shape_node: int):
+    """Secant stiffness [N/mm] at ``shape_node`` against the finger's maximum allowable force
+    [N] per design (colour = study, marker = variant, legend outside the axes); a bar chart of
+    the stiffness when no allowable force was computed."""
+    fig = _new_figure(figsize=(8.0, 4.6))
+    ax = fig.subplots()
+    has_allowable = any(res.get("design_allowable") for rs in results.values() for res in rs)
     if has_allowable:
-        ax.set_xlabel(f"secant stiffness at node {shape_node} [N/m]")
-        ax.set_ylabel("maximum allowable force of the finger [N] (weakest node)")
-        ax.set_title("stiffness vs maximum allowable force per design")
+        for (study, variants), c in zip(studies.items(), _COLORS):
+            for (label, _), res, m in zip(variants, results[study], _MARKERS):
+                s = res["stiffness"].get(shape_node)
+                a = res.get("design_allowable")
+                if s is None or not a:
+                    continue
+                ax.scatter(s / 1e3, a["force"], color=c, marker=m, s=40, label=f"{study}: {label}")
+        ax.set_xlabel(f"secant stiffness at node {shape_node} [N/mm]")
+        ax.set_ylabel("max. allowable force\nof the finger [N]")
+        ax.set_title("stiffness against maximum allowable force (weakest node) per design", fontsize="medium")
+        fig.legend(loc="outside right upper", fontsize=7, frameon=False, title="colour: study", title_fontsize=7)
     else:
         labels, values = [], []
         for study, variants in studies.items():
             for (label, _), res in zip(variants, results[study]):
                 labels.append(f"{study}: {label}")
-                values.append(res["stiffness"].get(shape_node) or 0.0)
+                values.append((res["stiffness"].get(shape_node) or 0.0) / 1e3)
         ax.barh(labels, values, color="#31688e")
-        ax.set_xlabel(f"secant stiffness at node {shape_node} [N/m]")
-        ax.set_title("stiffness per design")
+        ax.invert_yaxis()
+        ax.set_xlabel(f"secant stiffness at node {shape_node} [N/mm]")
+        ax.set_title("stiffness per design", fontsize="medium")
     ax.grid(alpha=0.3)
-    path = out / "summary.png"
-    fig.savefig(path, dpi=120)
-    written.append(path.name)
+    return fig
+
+
+def _figures(studies: dict, results: dict, out: Path, shape_node: int) -> list[str]:
+    written = []
+    for study, variants in studies.items():
+        fig = shapes_figure(study, variants, results[study], shape_node)
+        path = out / f"shapes_{study.replace(' ', '_')}.png"
+        fig.savefig(path, dpi=120)
+        written.append(path.name)
+    for name, fig in (("force_displacement.png", force_displacement_figure(studies, results, shape_node)),
+                      ("summary.png", summary_figure(studies, results, shape_node))):
+        fig.savefig(out / name, dpi=120)
+        written.append(name)
     return written
 
 
@@ -178,11 +214,11 @@ def write_report(studies: dict, results: dict, out_dir, *, title="Fin-Ray design
                             w.writerow([study, label, i, f, f"{uw[0]*1e3:.6f}", f"{uw[1]*1e3:.6f}", f"{d*1e3:.6f}"])
     with open(out / "stiffness.csv", "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["study", "design", "node", "secant_stiffness_N_per_m"])
+        w.writerow(["study", "design", "node", "secant_stiffness_N_per_mm"])
         for study, variants in studies.items():
             for (label, _), res in zip(variants, results[study]):
                 for i, s in sorted(res["stiffness"].items(), key=lambda kv: int(kv[0])):
-                    w.writerow([study, label, i, "" if s is None else f"{s:.6g}"])
+                    w.writerow([study, label, i, "" if s is None else f"{s / 1e3:.6g}"])
     lines = [f"# {title}", ""]
     if settings:
         lines += [settings, ""]
@@ -198,13 +234,13 @@ def write_report(studies: dict, results: dict, out_dir, *, title="Fin-Ray design
                 lines.append(f"- N.A. at node {i}, {res['forces'][int(fi)]:g} N: {msg.splitlines()[0][:300]}")
             if res["failures"]:
                 lines.append("")
-    lines += ["## Stiffness", "", "Secant stiffness F/|d| [N/m] at the smallest force, per loaded node.", "",
+    lines += ["## Stiffness", "", "Secant stiffness F/|d| [N/mm] at the smallest force, per loaded node.", "",
               *_stiffness_table(studies, results), ""]
     allow = _allowable_table(studies, results)
     if allow:
         lines += ["## Maximum allowable force", "",
                   "The first critical point (limit point or bifurcation) on the equilibrium path of a growing",
-                  "dead force at each node, found by arc-length path following (shared/SCENES.md §1), with the",
+                  "dead force at each node, found by arc-length path following (docs/scenes.md §1), with the",
                   "displacement magnitude there; 'none up to d': no critical point before the node moved that far.",
                   "The finger's value is the smallest over its nodes.", "", *allow, ""]
     if figures:

@@ -94,3 +94,66 @@ class Solution:
         """Displacement magnitude sqrt(u² + w²) [m] of a node in the last state."""
         u, w = self.states[-1][node, :2]
         return float(np.hypot(u, w))
+
+    def curve(self, node: int, dof="u") -> tuple[np.ndarray, np.ndarray]:
+        """Load factor (k,) and one displacement (k,) of ``node`` along the path.
+
+        ``dof``: "u" or 0 [m], "w" or 1 [m], "theta" or 2 [rad], or "magnitude"
+        (sqrt(u² + w²) [m]). Times the reference load, the load factor is the force."""
+        states = np.asarray(self.states)
+        if dof == "magnitude":
+            values = np.hypot(states[:, node, 0], states[:, node, 1])
+        else:
+            j = {"u": 0, "w": 1, "theta": 2}.get(dof, dof)
+            if j not in (0, 1, 2):
+                raise ValueError(f'dof must be "u", "w", "theta", 0, 1, 2 or "magnitude", got {dof!r}')
+            values = states[:, node, j]
+        return np.asarray(self.load_factors, dtype=float).copy(), np.array(values, dtype=float)
+
+    def _summary(self) -> dict:
+        states = np.asarray(self.states)
+        d = np.hypot(states[-1, :, 0], states[-1, :, 1])
+        i = int(np.argmax(d)) if d.size else 0
+        lf = np.asarray(self.load_factors, dtype=float)
+        return {
+            "states": int(states.shape[0]),
+            "nodes": int(states.shape[1]),
+            "load_factor": f"{lf[0]:g} → {lf[-1]:g}" if lf.size else "none",
+            "converged": bool(self.converged),
+            "stable": self.stable if len(self.negative_eigenvalues) else None,
+            "newton_iterations": int(self.n_iterations),
+            "max_displacement": f"{d[i] * 1e3:.4g} mm at node {i}" if d.size else "-",
+            "critical_points": ", ".join(f"{c.kind} at λ = {c.load_factor:.6g}" for c in self.critical_points)
+            or "none",
+            "stop_reason": self.stop_reason,
+        }
+
+    def __repr__(self) -> str:
+        s = self._summary()
+        stop = "" if s["stop_reason"] is None else f", stop {s['stop_reason']!r}"
+        return (f"Solution({s['states']} states × {s['nodes']} nodes, load factor {s['load_factor']}, "
+                f"{'converged' if s['converged'] else 'NOT converged'}, "
+                f"{'stable' if s['stable'] else 'unstable'} at the end, {s['newton_iterations']} Newton iterations, "
+                f"max |d| {s['max_displacement']}, critical points: {s['critical_points']}{stop})")
+
+    def _repr_html_(self) -> str:
+        import html
+
+        rows = "".join(f"<tr><th style='text-align:left'>{html.escape(k.replace('_', ' '))}</th>"
+                       f"<td style='text-align:left'>{html.escape(str(v))}</td></tr>"
+                       for k, v in self._summary().items() if v is not None)
+        return f"<table><caption>finray_rs.Solution</caption>{rows}</table>"
+
+    def save(self, path, model=None):
+        """Write every state, the reactions, counts and critical points (and ``model``, if
+        given) to ``path`` (``.npz`` or ``.json``); read back with
+        :func:`finray_rs.load_solution`. See :mod:`finray_rs.solution_io`."""
+        from .solution_io import save_solution
+
+        return save_solution(self, path, model)
+
+    def plot(self, model, **options):
+        """Draw ``model`` undeformed and deformed by this solution: :func:`finray_rs.plot_frame.plot`."""
+        from .plot_frame import plot
+
+        return plot(model, self, **options)

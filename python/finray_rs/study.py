@@ -3,7 +3,7 @@ forces, evaluated serially or on any ``concurrent.futures.Executor`` (a process 
 ``dask.distributed`` client's ``get_executor()`` to spread a sweep over a cluster).
 
 The paper's Section III studies vary one parameter at a time around the default finger
-(shared/SCENES.md §1): crossbeams k ∈ {2, 3, 4, 5}, top angle ∈ {20°, 30°, 40°}, inclination
+(docs/scenes.md §1): crossbeams k ∈ {2, 3, 4, 5}, top angle ∈ {20°, 30°, 40°}, inclination
 ∈ {−10°, 0°, +10°}, connection ∈ {rigid, simple}; forces 0.2–0.8 N at each node i = 1..k.
 
 Every evaluation returns plain Python data (picklable, JSON-able), so results from a cluster
@@ -68,7 +68,8 @@ def evaluate_design(
         with ``allowable``: ``allowable[i]`` = {force [N] (None: no critical point before the
         node moved one finger height), kind ("limit"/"bifurcation"), displacement [m] there}
         from :meth:`FinRay.max_allowable_force`, and ``design_allowable`` = the smallest of
-        them with its node (the finger's maximum allowable force).
+        them with its node (the finger's maximum allowable force); ``path[i]`` (force [N],
+        |d| [m]) along the arc-length path of that search, up to the critical point.
     """
     opts = dict(solve_options or {})
     finger = FinRay(**params, elems_per_segment=elems_per_segment)
@@ -114,12 +115,17 @@ def evaluate_design(
         out["stiffness"][i] = None if disp[0] is None else float(forces[0] / disp[0])
     if allowable:
         out["allowable"] = {}
+        out["path"] = {}
+        node_of = {i: finger.node(i) for i in range(1, k + 1)}
         for i in range(1, k + 1):
-            a = finger.max_allowable_force(i)
+            a = finger.max_allowable_force(i, reference_force=1.0)
             out["allowable"][i] = (
                 {"force": float(a.force), "kind": a.kind, "displacement": float(a.magnitude)}
                 if a.found else {"force": None, "kind": None, "displacement": None, "searched_to": finger.height}
             )
+            path = a.solution
+            d_path = np.hypot(path.states[:, node_of[i], 0], path.states[:, node_of[i], 1])
+            out["path"][i] = [(float(lam), float(d)) for lam, d in zip(path.load_factors, d_path)]
         found = [(v["force"], i) for i, v in out["allowable"].items() if v["force"] is not None]
         out["design_allowable"] = None if not found else {"force": min(found)[0], "node": min(found)[1]}
     out["seconds"] = time.perf_counter() - t0
@@ -127,10 +133,16 @@ def evaluate_design(
 
 
 class Progress:
-    """A minimal progress bar on stderr (no dependency): ``Progress(total)(done)``."""
+    """A minimal progress bar on stderr (no dependency): ``Progress(total)(done)``.
+
+    Drawn only when the stream is a terminal (``isatty()``), so a log file or a pipe never
+    receives ``\\r`` frames; ``enabled=False`` turns it off on a terminal too.
+    """
 
     def __init__(self, total: int, label: str = "", stream=None, enabled: bool = True):
-        self.total, self.label, self.stream, self.enabled = total, label, stream or sys.stderr, enabled
+        self.total, self.label, self.stream = total, label, stream or sys.stderr
+        isatty = getattr(self.stream, "isatty", None)
+        self.enabled = bool(enabled and isatty is not None and isatty())
         self.t0 = time.perf_counter()
 
     def __call__(self, done: int) -> None:

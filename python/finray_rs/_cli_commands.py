@@ -1,0 +1,191 @@
+"""The ``finray study``, ``finray solve`` and ``finray optimize`` commands (parsed arguments in,
+exit code out: 0 success, 1 a model, geometry, solver or output error)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from argparse import Namespace
+
+__all__ = ["error", "study_command", "solve_command", "optimize_command"]
+
+
+def error(msg: str) -> int:
+    """Print ``finray: error: msg`` to stderr; returns exit code 1."""
+    print(f"finray: error: {msg}", file=sys.stderr)
+    return 1
+
+
+def _plot_check(no_plot: bool) -> str | None:
+    """None when figures can be drawn (or are not wanted), else the install hint."""
+    if no_plot:
+        return None
+    from ._mpl import PLOT_HINT, have_matplotlib
+
+    return None if have_matplotlib() else PLOT_HINT
+
+
+def solve_command(args: Namespace) -> int:
+    """``finray solve SCENE [--out FILE]``: solve a scene file, print and write its results."""
+    from .errors import FinrayError
+    from .scene import load_scene, solve_scene
+
+    try:
+        scene = load_scene(args.scene)
+        results = solve_scene(scene)
+    except FinrayError as exc:
+        return error(str(exc))
+    except OSError as exc:
+        return error(f"cannot read {args.scene}: {exc}")
+    print(scene.title)
+    for res in results:
+        err = "" if res["estimated_error"] is None else f", estimated error {res['estimated_error']:.1e}"
+        print(f"\n{res['name']}: {res['finger']}{err}")
+        for case in res["cases"]:
+            print(f"  load {case['load']} ({case['iterations']} Newton iterations)")
+            for node, (u, w), d in zip(case["nodes"], case["uw_m"], case["displacement_m"]):
+                print(f"    node {node}: u = {u * 1e3:+9.4f} mm  w = {w * 1e3:+9.4f} mm  |d| = {d * 1e3:8.4f} mm")
+    if args.out:
+        try:
+            with open(args.out, "w") as fh:
+                json.dump({"title": scene.title, "results": results}, fh, indent=2)
+        except OSError as exc:
+            return error(f"cannot write {args.out}: {exc}")
+        print(f"\nwrote {os.path.abspath(args.out)}")
+    return 0
+
+
+def study_command(args: Namespace) -> int:
+    """``finray study``: the paper's four design studies, written as a report folder."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .errors import FinrayError
+    from .report import write_report
+    from .study import Progress, paper_studies, sweep
+
+    hint = _plot_check(args.no_plot)
+    if hint:
+        return error(hint)
+    studies = paper_studies()
+    if args.only is not None:
+        if args.only not in studies:
+            names = ", ".join(s.replace(" ", "-") for s in studies)
+            return error(f"unknown study {args.only!r}; use one of {names}")
+        studies = {args.only: studies[args.only]}
+    designs = [params for variants in studies.values() for _, params in variants]
+    progress = Progress(len(designs), "designs", enabled=not args.quiet)
+    try:
+        if args.workers > 1:
+            with ProcessPoolExecutor(args.workers) as ex:
+                flat = sweep(designs, args.forces, elems_per_segment=args.elems, executor=ex, progress=progress,
+                             allowable=not args.no_allowable)
+        else:
+            flat = sweep(designs, args.forces, elems_per_segment=args.elems, progress=progress,
+                         allowable=not args.no_allowable)
+    except FinrayError as exc:
+        return error(str(exc))
+    results, k = {}, 0
+    for study, variants in studies.items():
+        results[study] = flat[k:k + len(variants)]
+        k += len(variants)
+    settings = (f"Default finger of docs/scenes.md §1 (H = 72 mm, W = 40 mm, k = 4, E = 20 MPa, "
+                f"b × h = 20 × 1 mm), {args.elems} elements per segment, forces "
+                f"{', '.join(f'{f:g}' for f in args.forces)} N.")
+    try:
+        path = write_report(studies, results, args.out, settings=settings, figures=not args.no_plot)
+    except OSError as exc:
+        return error(f"cannot write the report to {args.out}: {exc}")
+    print(f"|d| [mm] at the loaded node 2 for F = {', '.join(f'{f:g}' for f in args.forces)} N; "
+          "maximum allowable force [N]:")
+    for study, variants in studies.items():
+        for (label, _), res in zip(variants, results[study]):
+            row = res["displacement"].get(2, [])
+            cells = "  ".join("  N.A. " if d is None else f"{d * 1e3:7.3f}" for d in row)
+            a = res.get("design_allowable")
+            allow = "" if "allowable" not in res else (
+                "   max. allowable: none found" if a is None else f"   max. allowable {a['force']:.3f} N (node {a['node']})")
+            print(f"  {study:>11}: {label:<8} {cells}{allow}")
+    print(f"\nwrote {os.path.abspath(path)} (tables, CSVs and figures in that folder)")
+    return 0
+
+
+def _describe_design(d: dict) -> str:
+    parts = []
+    for key, v in d.items():
+        if key == "inclination":
+            parts.append(f"{key} {math.degrees(v):+.0f} deg")
+        elif key == "top_angle":
+            parts.append(f"{key} {math.degrees(v):.0f} deg")
+        elif key.startswith("h_"):
+            parts.append(f"{key} {v * 1e3:.1f} mm")
+        else:
+            parts.append(f"{key} {v}")
+    return ", ".join(parts)
+
+
+QUICK_GRID = {"n_crossbeams": [3, 4], "inclination": [math.radians(a) for a in (-10, 0, 10)],
+              "h_ribs": [0.0008, 0.001]}
+
+
+def optimize_command(args: Namespace) -> int:
+    """``finray optimize``: the most compliant finger whose maximum allowable force >= a bound."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .errors import FinrayError
+    from .optimize import default_grid, optimize_grid
+    from .study import Progress
+
+    hint = _plot_check(args.no_plot)
+    if hint:
+        return error(hint)
+    grid = dict(QUICK_GRID) if args.quick else default_grid()
+    k_min = min(grid.get("n_crossbeams", [4]))
+    if args.node > k_min:
+        return error(f"--node {args.node}: the grid has fingers with only {k_min} crossbeams; "
+                     f"use a contact junction in 1..{k_min}")
+    n = 1
+    for v in grid.values():
+        n *= len(v)
+    progress = Progress(n, "designs", enabled=not args.quiet)
+    try:
+        if args.workers > 1:
+            with ProcessPoolExecutor(args.workers) as ex:
+                res = optimize_grid(args.min_allowable, grid, node=args.node, force=args.force,
+                                    elems_per_segment=args.elems, executor=ex, progress=progress)
+        else:
+            res = optimize_grid(args.min_allowable, grid, node=args.node, force=args.force,
+                                elems_per_segment=args.elems, progress=progress)
+    except FinrayError as exc:
+        return error(str(exc))
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as exc:
+        return error(f"cannot write the report to {args.out}: {exc}")
+    lines = [f"# Most compliant finger with maximum allowable force >= {args.min_allowable:g} N", "",
+             f"Grid of {n} designs ({sum(r['valid'] for r in res.evaluated)} valid geometries); compliance "
+             f"|d|/F [mm/N] at node {args.node} under {args.force:g} N; {args.elems} elements per segment.", ""]
+    if res.best is None:
+        lines.append("No design of the grid meets the bound.")
+    else:
+        b = res.best
+        lines += [f"**Optimum**: {_describe_design(b['design'])}: compliance {b['compliance'] * 1e3:.2f} mm/N, "
+                  f"maximum allowable force {b['allowable']:.3f} N (node {b['allowable_node']}, {b['kind']}).", ""]
+    lines += ["## Trade-off (Pareto front: no design is both more compliant and stronger)", "",
+              "| compliance [mm/N] | max. allowable force [N] | design (angles in deg, thickness in mm) |",
+              "|---|---|---|"]
+    for r in res.front:
+        allow = "none found" if math.isinf(r["allowable"]) else f"{r['allowable']:.3f}"
+        lines.append(f"| {r['compliance'] * 1e3:.2f} | {allow} | {_describe_design(r['design'])} |")
+    if not args.no_plot:
+        from .figures import tradeoff_figure
+
+        tradeoff_figure(res, args.min_allowable, args.node).savefig(os.path.join(args.out, "tradeoff.png"), dpi=120)
+        lines += ["", "![trade-off](tradeoff.png)"]
+    path = os.path.join(args.out, "optimize.md")
+    with open(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+    print("\n".join(lines[:8]))
+    print(f"\nwrote {os.path.abspath(path)}")
+    return 0

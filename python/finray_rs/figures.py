@@ -1,0 +1,55 @@
+"""Figures the commands write (``finray optimize``'s trade-off; the study's are in
+:mod:`finray_rs.report`). Built on :class:`matplotlib.figure.Figure` (no pyplot); all axes in
+mm, N, N/mm."""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["tradeoff_figure", "readable_log_axis"]
+
+
+def readable_log_axis(ax, values, axis: str = "y") -> None:
+    """A log scale only when ``values`` span more than a decade, with ticks at 1, 2, 5 × 10ⁿ in
+    plain numbers (so a short range never shows just two labels); else a linear axis."""
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+
+    vals = [v for v in values if v > 0 and math.isfinite(v)]
+    if not vals or max(vals) / min(vals) < 10:
+        return
+    axis_obj = ax.yaxis if axis == "y" else ax.xaxis
+    (ax.set_yscale if axis == "y" else ax.set_xscale)("log")
+    axis_obj.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    fmt = ScalarFormatter()
+    fmt.set_scientific(False)
+    axis_obj.set_major_formatter(fmt)
+    axis_obj.set_minor_formatter(NullFormatter())
+
+
+def tradeoff_figure(res, min_allowable: float, node: int):
+    """Compliance [mm/N] against maximum allowable force [N] of every design of an
+    :class:`finray_rs.optimize.OptimizeResult`, its Pareto front, the bound and the optimum."""
+    from ._mpl import require_matplotlib
+
+    require_matplotlib()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.5, 4.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ok = [r for r in res.evaluated if r["valid"] and math.isfinite(r["compliance"]) and math.isfinite(r["allowable"])]
+    ax.scatter([r["compliance"] * 1e3 for r in ok], [r["allowable"] for r in ok], s=8, color="0.6",
+               label="designs of the grid")
+    front = [r for r in res.front if math.isfinite(r["allowable"])]
+    ax.plot([r["compliance"] * 1e3 for r in front], [r["allowable"] for r in front], "-o", ms=4,
+            color="#31688e", label="Pareto front")
+    ax.axhline(min_allowable, color="#b5432b", ls="--", label=f"bound {min_allowable:g} N")
+    if res.best is not None and math.isfinite(res.best["allowable"]):
+        ax.plot(res.best["compliance"] * 1e3, res.best["allowable"], "*", ms=14, color="#e8a33d", label="optimum")
+    readable_log_axis(ax, [r["allowable"] for r in ok] + [min_allowable])
+    ax.set_xlabel(f"compliance |d|/F at node {node} [mm/N]")
+    ax.set_ylabel("maximum allowable force [N]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return fig
