@@ -1,6 +1,6 @@
 """Adaptive per-segment meshes vs uniform meshes: elements, solve time and true error.
 
-Default Fin-Ray (shared/SCENES.md §1), 0.8 N at node 2; outputs: (u, w) of junctions 1..4;
+Default Fin-Ray (docs/scenes.md §1), 0.8 N at node 2; outputs: (u, w) of junctions 1..4;
 error as in finray_rs.adaptive.output_error against a 128-elements-per-segment reference.
 Run: python benchmarks/adaptive_mesh.py   (prints a Markdown table)
 """

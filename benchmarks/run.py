@@ -1,4 +1,4 @@
-"""Speed against error: finray_rs and its peers on the scenes of shared/SCENES.md, same run.
+"""Speed against error: finray_rs and its peers on the scenes of docs/scenes.md, same run.
 
 Usage (from the repository root, after ``make build`` or ``maturin develop --release``)::
 
@@ -395,7 +395,7 @@ def write_markdown(path, opts, methods, notes, rows, scaling_rows, refs, batch, 
              "ratios are finray_rs time / peer time measured in this process (< 1: finray_rs faster)")
     L.append("- error: max over the reported nodes of |d − d_ref| / max |d_ref|, d = (u, w); "
              "references: exact elastica (cantilever-tip), exact arc at every node (end-moment), "
-             "converged mesh (Fin-Ray scenes, SCENES.md §3)")
+             "converged mesh (Fin-Ray scenes, docs/scenes.md §3)")
     for s, (ref, info) in refs.items():
         L.append(f"  - {s}: reference mesh {info.get('mesh')} elements per segment, change from "
                  f"half that mesh {info.get('change_from_half_mesh', float('nan')):.1e}")

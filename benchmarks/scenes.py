@@ -1,4 +1,4 @@
-"""The benchmark scenes of shared/SCENES.md, as plain arrays every method consumes.
+"""The benchmark scenes of docs/scenes.md, as plain arrays every method consumes.
 
 A :class:`Case` is one scene at one mesh: nodes (n, 2) [m], elements (m, 2), E, A, I (m,),
 fixed (n, 3) bool, releases (m, 2) bool, loads (n, 3) [N, N, N m], the reported nodes, and
@@ -8,14 +8,14 @@ their reference displacements (k, 2) [m]:
   PL^2/EI = 10; reference: the exact elastica at the tip (tests/reference.py, shooting method).
 * ``end-moment``: the same cantilever, tip moment M = 2 * 2 pi EI/L (two full turns);
   reference: the exact circular arc at every node.
-* ``finray-default``: the default Fin-Ray finger (SCENES.md §1), 0.8 N at node 2;
-  reference: the converged mesh (SCENES.md §3), reported at C1..C4 and the tip.
+* ``finray-default``: the default Fin-Ray finger (docs/scenes.md §1), 0.8 N at node 2;
+  reference: the converged mesh (docs/scenes.md §3), reported at C1..C4 and the tip.
 * ``finray-simple``: the same with ``connection="simple"`` (pinned rib ends).
 * ``finray-bank``: the scaling frame: ``copies`` default fingers side by side (pitch 60 mm),
   tips tied by one beam each, 0.8 N at node 2 of every finger.
 
 Error of a run: max over the reported nodes of |d - d_ref|, divided by max |d_ref|
-(d = (u, w)); for a single reported node this is SCENES.md §3's |u - u_ref| / |u_ref|.
+(d = (u, w)); for a single reported node this is docs/scenes.md §3's |u - u_ref| / |u_ref|.
 """
 
 from __future__ import annotations
@@ -159,7 +159,7 @@ def build(scene: str, mesh: int) -> Case:
 
 def converged_reference(scene: str, cache: str | None = None, start: int = 32,
                         rel_change: float = 1e-6, max_mesh: int = 1024) -> tuple[np.ndarray, dict]:
-    """SCENES.md §3's converged reference of a Fin-Ray scene: double ``elems_per_segment``
+    """docs/scenes.md §3's converged reference of a Fin-Ray scene: double ``elems_per_segment``
     from ``start`` until the reported displacements change by less than ``rel_change``
     (relative to their max), solved by finray_rs at tol 1e-12. Cached as JSON in ``cache``."""
     if cache and os.path.exists(cache):

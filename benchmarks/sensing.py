@@ -1,6 +1,6 @@
 """Benchmark: sensor-free force sensing on the default Fin-Ray finger (not a test).
 
-Scene (shared/SCENES.md §1 defaults): a hidden dead force F at contact junction C2, observed
+Scene (docs/scenes.md §1 defaults): a hidden dead force F at contact junction C2, observed
 through markers on the back side (their (u, w) displacements), each component with Gaussian
 noise sigma. Reported:
 

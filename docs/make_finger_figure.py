@@ -42,20 +42,20 @@ def finger_figure(finger=None):
     for i, n in enumerate(finger.contact_junctions[: k + 1]):
         x, y = nodes[n]
         ax.plot(x, y, "o", color="#31688e", ms=6, zorder=5)
-        ax.annotate(f"C{i}", (x, y), xytext=(-8, 0), textcoords="offset points", ha="right", va="center")
+        ax.annotate(f"C{i}", (x, y), xytext=(4, 3), textcoords="offset points", ha="left", va="bottom")
     for i, n in enumerate(finger.back_junctions[: k + 1]):
         x, y = nodes[n]
         ax.plot(x, y, "o", color="#35b779", ms=6, zorder=5)
-        ax.annotate(f"B{i}", (x, y), xytext=(8, 0), textcoords="offset points", ha="left", va="center")
+        ax.annotate(f"B{i}", (x, y), xytext=(6, 3), textcoords="offset points", ha="left", va="bottom")
     tx, ty = nodes[finger.tip]
     ax.plot(tx, ty, "o", color="black", ms=6, zorder=5)
     ax.annotate("T", (tx, ty), xytext=(0, 8), textcoords="offset points", ha="center", va="bottom")
     # the load convention: F along +x at C2
     cx, cy = nodes[finger.node(2)]
-    ax.annotate("", xy=(cx, cy), xytext=(cx - 14, cy),
+    ax.annotate("", xy=(cx, cy), xytext=(cx - 16, cy),
                 arrowprops=dict(arrowstyle="-|>", color="black", lw=1.6, shrinkB=4))
-    ax.annotate("F at node 2", (cx - 14, cy), xytext=(0, 6), textcoords="offset points", ha="left",
-                va="bottom", fontsize="small")
+    ax.annotate("F at node 2\n(along +x)", (cx - 16, cy), xytext=(0, 5), textcoords="offset points",
+                ha="left", va="bottom", fontsize="small")
     # clamped base
     w = finger.width * mm
     ax.plot([-6, w + 6], [0, 0], color="0.2", lw=1.4)

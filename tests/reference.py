@@ -15,7 +15,7 @@ end_moment_polygon       exact equilibrium of an n-element co-rotational chain
 ShootingFrame            exact extensible (or inextensible) rod through a frame of
                          straight members: shooting, path tracing, limit points
 
-Conventions (shared/SCENES.md, spec/API.md): dofs per node (u, w, theta), x/y
+Conventions (docs/scenes.md, README.md): dofs per node (u, w, theta), x/y
 displacement and counter-clockwise rotation; global dof index 3*node + k.
 """
 
@@ -153,7 +153,7 @@ def linear_solution(nodes, elements, E, A, I, fixed_mask, loads, releases=None):
     Rotation dofs that have no stiffness (every incident element end released
     and the rotation not fixed) are dropped from the system; the rotation
     reported there is the linear (condensed) end rotation of the first
-    incident element, mirroring the convention of spec/API.md.
+    incident element, mirroring the convention of the README.
     Raises numpy.linalg.LinAlgError if the remaining system is singular.
     """
     nodes, elements, releases = _check_frame(nodes, elements, releases)

@@ -1,5 +1,5 @@
 """Test structures shared by the path-following test modules: polyline frames, Lee's frame,
-circular arches, the cantilever column, point loads (shared/SCENES.md section 2)."""
+circular arches, the cantilever column, point loads (docs/scenes.md section 2)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Benchmarks with exact answers (shared/SCENES.md section 2).
+"""Benchmarks with exact answers (docs/scenes.md section 2).
 
 cantilever-tip: L = 1, EI = 1, EA = 1e7, clamped at x = 0, dead tip force
 downward; end-moment: the same cantilever under a tip moment M = f 2 pi EI/L.

@@ -34,7 +34,7 @@ except (ImportError, OSError):
     HAVE_GMSH = False
 needs_gmsh = pytest.mark.skipif(not HAVE_GMSH, reason="gmsh not installed (pip install .[validation])")
 
-E, NU, B = 2e7, 0.3, 0.02  # the finger's material and width (SCENES.md §1)
+E, NU, B = 2e7, 0.3, 0.02  # the finger's material and width (docs/scenes.md §1)
 
 
 def _cantilever(mesh, length, h):
@@ -87,7 +87,7 @@ def test_rigid_rotation_gives_zero_internal_force(angle):
 
 
 def test_own_elastica_matches_published_tip_displacements():
-    # Bisshopp & Drucker (1945), via shared/SCENES.md §2: PL²/EI = 1 -> u/L = -0.05643,
+    # Bisshopp & Drucker (1945), via docs/scenes.md §2: PL²/EI = 1 -> u/L = -0.05643,
     # w/L = -0.30172, θ = -0.46135; the PL²/EI = 2 -> w/L = 0.49346 (downward).
     u, w, th = cantilever_tip(1.0)
     assert abs(u + 0.05643) < 1e-5 and abs(w + 0.30172) < 1e-5 and abs(th + 0.46135) < 1e-5

@@ -1,4 +1,4 @@
-"""The Fin-Ray finger builder (shared/SCENES.md section 1, spec/API.md FinRay)."""
+"""The Fin-Ray finger builder (docs/scenes.md section 1, README.md FinRay)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Model construction: properties, support specifications, releases (spec/API.md Model)."""
+"""Model construction: properties, support specifications, releases (README.md, Model)."""
 
 from __future__ import annotations
 

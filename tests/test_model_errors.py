@@ -1,4 +1,4 @@
-"""Validation, singular structures and solver failures (spec/API.md, "Exceptions").
+"""Validation, singular structures and solver failures (README.md, "Errors").
 
 Every invalid input must raise the named exception, and its message must name the
 offending item (its index, or the parameter), so that a user can find it.

@@ -1,5 +1,5 @@
 """Path following from Python: arc-length and displacement control, critical points, the
-maximum allowable force of a Fin-Ray finger (shared/SCENES.md section 1)."""
+maximum allowable force of a Fin-Ray finger (docs/scenes.md section 1)."""
 
 from __future__ import annotations
 
@@ -225,7 +225,7 @@ DESIGNS = [dict(n_crossbeams=k) for k in (2, 3, 5)] + [
 
 @pytest.mark.parametrize("design", DESIGNS, ids=lambda d: "-".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in d.items()))
 def test_max_allowable_force_over_the_design_study_is_consistent_with_load_control(design):
-    # The paper's design studies (SCENES.md section 1), every contact node: a found
+    # The paper's design studies (docs/scenes.md section 1), every contact node: a found
     # force is where the tangent stops being positive definite. Load control to 98 % of it
     # stays stable; none found means a stable path up to max_force / max_displacement.
     f = fr.FinRay(**design)

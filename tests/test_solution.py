@@ -1,4 +1,4 @@
-"""The Solution object and the load-control solver (spec/API.md Model.solve, Solution)."""
+"""The Solution object and the load-control solver (README.md, Model.solve, Solution)."""
 
 from __future__ import annotations
 

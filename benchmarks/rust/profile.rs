@@ -1,6 +1,6 @@
 //! Profile of one Newton iteration, piece by piece, in pure Rust (no Python boundary).
 //!
-//! For the default Fin-Ray finger (shared/SCENES.md §1) with 0.8 N at node 2 and a list of
+//! For the default Fin-Ray finger (docs/scenes.md §1) with 0.8 N at node 2 and a list of
 //! meshes (elements per segment), it times, each as the median of repeated runs:
 //! - the full load-controlled solve from a built model (tol 1e-8, `--increments` steps
 //!   (default 1), adaptive);

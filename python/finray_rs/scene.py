@@ -6,7 +6,7 @@ Format (SI units; angles in degrees, keys ending in ``_deg``)::
     title = "default finger, 0.8 N at node 2"
 
     [finger]                    # or [[fingers]] with a `name` each
-    n_crossbeams = 4            # every key optional; defaults are shared/SCENES.md §1
+    n_crossbeams = 4            # every key optional; defaults are docs/scenes.md §1
     height = 0.072
     width = 0.040               # or top_angle_deg (not both)
     inclination_deg = 0.0

@@ -1,5 +1,5 @@
 """Path following past limit points: arc-length and displacement control, critical points and
-the maximum allowable force of a Fin-Ray finger (shared/SCENES.md section 1).
+the maximum allowable force of a Fin-Ray finger (docs/scenes.md section 1).
 
 The numerics run in Rust (rust/src/control/{arclength,displacement,critical,branch}.rs); this
 module normalises arguments and wraps the results. Use it through :meth:`Model.solve_arclength`,
@@ -77,7 +77,7 @@ class CriticalPoint:
 
 @dataclass(frozen=True)
 class MaxAllowableForce:
-    """The maximum allowable force of a loaded node (SCENES.md section 1): the smallest force
+    """The maximum allowable force of a loaded node (docs/scenes.md section 1): the smallest force
     on the path at which the constrained tangent stops being positive definite.
 
     Attributes:

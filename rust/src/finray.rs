@@ -1,8 +1,8 @@
 //! The Fin-Ray finger generator: parameters -> a beam mesh (nodes, elements, sections,
-//! releases, supports), following the definition in `shared/SCENES.md` §1 (the paper's
+//! releases, supports), following the definition in `docs/scenes.md` §1 (the paper's
 //! Section III).
 //!
-//! Frame (SCENES.md §1): X to the right, Y up, the finger standing on its base at Y = 0.
+//! Frame (docs/scenes.md §1): X to the right, Y up, the finger standing on its base at Y = 0.
 //! The contact side runs from C0 = (0, 0) to the tip T = (0, H); the back side from
 //! B0 = (W, 0) to T. Rib j (j = 1..k, from the base) starts at Cj = (0, j·H/(k+1)) on the
 //! contact side and runs in direction (cos φ, sin φ) until it meets the back side at Bj.
@@ -10,7 +10,7 @@
 
 use crate::error::{Error, Result};
 
-/// How a rib is joined to the two sides (SCENES.md §1, `connection`).
+/// How a rib is joined to the two sides (docs/scenes.md §1, `connection`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Connection {
     /// Rib ends share the side's rotation (a welded / monolithic joint).
@@ -51,7 +51,7 @@ impl MemberValues {
     }
 }
 
-/// Parameters of a Fin-Ray finger (SCENES.md §1). SI units: m, Pa, rad.
+/// Parameters of a Fin-Ray finger (docs/scenes.md §1). SI units: m, Pa, rad.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FinRayParams {
     /// Tip height H above the base, m (finite, > 0).
@@ -83,7 +83,7 @@ pub struct FinRayParams {
     pub segment_elems: Vec<usize>,
 }
 
-/// Default base width W (m) used when neither `width` nor `top_angle` is given (SCENES.md §1).
+/// Default base width W (m) used when neither `width` nor `top_angle` is given (docs/scenes.md §1).
 const DEFAULT_WIDTH: f64 = 0.040;
 
 /// Largest accepted number of ribs.
@@ -96,7 +96,7 @@ const MAX_ELEMENTS: usize = 10_000_000;
 const REL_MARGIN: f64 = 1e-9;
 
 impl Default for FinRayParams {
-    /// The paper's defaults (SCENES.md §1): H = 0.072 m, W = 0.040 m (width and top_angle
+    /// The paper's defaults (docs/scenes.md §1): H = 0.072 m, W = 0.040 m (width and top_angle
     /// unset), k = 4, φ = 0, rigid ribs, E = 2e7 Pa, b = 0.020 m, h = 0.001 m,
     /// 4 elements per segment.
     fn default() -> Self {
@@ -189,7 +189,7 @@ fn check_member_values(name: &str, v: &MemberValues) -> Result<()> {
     check_positive(&format!("{name}.ribs"), v.ribs)
 }
 
-/// Validates the numbers of `p` and resolves the base width W (SCENES.md §1:
+/// Validates the numbers of `p` and resolves the base width W (docs/scenes.md §1:
 /// W = width, or H·tan(top_angle), or the default 0.040 m).
 fn validate(p: &FinRayParams) -> Result<f64> {
     check_dimension("height", p.height)?;
@@ -284,7 +284,7 @@ fn validate(p: &FinRayParams) -> Result<f64> {
     Ok(width)
 }
 
-/// Computes the back-side junctions B1..Bk (SCENES.md §1): rib j starts at
+/// Computes the back-side junctions B1..Bk (docs/scenes.md §1): rib j starts at
 /// Cj = (0, yj), yj = j·H/(k+1), and runs along (cos φ, sin φ). The point
 /// (t cos φ, yj + t sin φ) lies on the back line x/W + y/H = 1 for
 /// t = (1 − yj/H) / (cos φ/W + sin φ/H). The rib must meet the back side strictly between
@@ -343,7 +343,7 @@ fn rib_ends(height: f64, width: f64, k: usize, phi: f64) -> Result<Vec<[f64; 2]>
 
 impl FinRayMesh {
     /// The model description of this finger: its mesh, sections and releases, with C0 and B0
-    /// clamped (SCENES.md §1).
+    /// clamped (docs/scenes.md §1).
     pub fn model_spec(&self) -> crate::model::ModelSpec {
         let mut fixed = vec![[false; 3]; self.nodes.len()];
         for &c in &self.clamped {
@@ -366,7 +366,7 @@ fn lerp(a: [f64; 2], b: [f64; 2], f: f64) -> [f64; 2] {
     [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f]
 }
 
-/// Builds the beam mesh of the Fin-Ray finger described by `p` (SCENES.md §1).
+/// Builds the beam mesh of the Fin-Ray finger described by `p` (docs/scenes.md §1).
 ///
 /// Errors: `Error::InvalidInput` for a bad number (non-finite, out of range, both width and
 /// top_angle given, ...); `Error::Geometry` when a rib does not meet the back side strictly
@@ -378,7 +378,7 @@ pub fn build(p: &FinRayParams) -> Result<FinRayMesh> {
     let n = p.elems_per_segment;
     let back_ends = rib_ends(height, width, k, p.inclination)?;
 
-    // Junction coordinates (SCENES.md §1): Cj = (0, j H/(k+1)), j = 0..k+1 (C_{k+1} = T);
+    // Junction coordinates (docs/scenes.md §1): Cj = (0, j H/(k+1)), j = 0..k+1 (C_{k+1} = T);
     // B0 = (W, 0), B1..Bk from the rib ends, B_{k+1} = T.
     let tip_xy = [0.0, height];
     let contact_xy: Vec<[f64; 2]> = (0..=k + 1)
@@ -460,7 +460,7 @@ pub fn build(p: &FinRayParams) -> Result<FinRayMesh> {
 
     // Ribs: from C_j (contact side) to B_j (back side), interior nodes appended; the end
     // elements reuse the sides' junction nodes. A simple connection releases the moment at
-    // the rib's junction ends (SCENES.md §1, `connection`).
+    // the rib's junction ends (docs/scenes.md §1, `connection`).
     let simple = p.connection == Connection::Simple;
     for j in 1..=k {
         let nr = rib_n[j - 1];
@@ -479,7 +479,7 @@ pub fn build(p: &FinRayParams) -> Result<FinRayMesh> {
         }
     }
 
-    // Sections per element: A = b h, I = b h^3 / 12 (SCENES.md §1).
+    // Sections per element: A = b h, I = b h^3 / 12 (docs/scenes.md §1).
     let e: Vec<f64> = member.iter().map(|&m| p.e.of_member(m)).collect();
     let area: Vec<f64> = member
         .iter()

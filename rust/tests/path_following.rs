@@ -444,7 +444,7 @@ fn finray_model(p: &FinRayParams) -> (Model, finray::FinRayMesh) {
 
 #[test]
 fn finray_pushed_near_its_tip_collapses_at_a_located_critical_point() {
-    // Default finger (SCENES.md §1), 1 N reference load at C4: the first critical point is
+    // Default finger (docs/scenes.md §1), 1 N reference load at C4: the first critical point is
     // the maximum allowable force; the path is continued past it.
     let mut first = vec![];
     for eps in [4usize, 8, 16] {

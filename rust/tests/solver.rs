@@ -1,4 +1,4 @@
-//! Newton solves on structures with exact answers (shared/SCENES.md §2), and failure modes.
+//! Newton solves on structures with exact answers (docs/scenes.md §2), and failure modes.
 
 use finray_rs::control::load::{solve, LoadControl};
 use finray_rs::finray::{self, FinRayParams};

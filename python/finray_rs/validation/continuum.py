@@ -1,4 +1,4 @@
-"""Continuum reference solutions of the Fin-Ray scenes (SCENES.md §1), stored as JSON.
+"""Continuum reference solutions of the Fin-Ray scenes (docs/scenes.md §1), stored as JSON.
 
 A scene is a :class:`finray_rs.FinRay` parameter set. Its solid (the union of the member
 strips, :mod:`.geometry`) is meshed with P2 triangles and solved by :mod:`.fem`: plane
@@ -25,7 +25,7 @@ from .fem import ContinuumSolver, clipped_edge_load
 __all__ = ["SCENES", "PLANE_STRAIN_SCENES", "FORCES", "finger_for", "solve_scene"]
 
 FORCES = (0.2, 0.4, 0.6, 0.8)
-"""Forces [N] of the paper's tables (SCENES.md §1)."""
+"""Forces [N] of the paper's tables (docs/scenes.md §1)."""
 
 SCENES: dict[str, dict] = {
     "default": {},
@@ -38,7 +38,7 @@ SCENES: dict[str, dict] = {
     "incl-10": {"inclination": math.radians(-10.0)},
     "incl+10": {"inclination": math.radians(10.0)},
 }
-"""The paper's design studies (SCENES.md §1), one parameter off the default each; the
+"""The paper's design studies (docs/scenes.md §1), one parameter off the default each; the
 default finger is k = 4, top angle 29.05° (W = 40 mm), inclination 0°. The "simple"
 (pinned) connection has no solid counterpart — a pin is not a union of strips — and is not
 a continuum scene."""

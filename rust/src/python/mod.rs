@@ -365,7 +365,7 @@ fn member_values(d: &Bound<'_, PyDict>, key: &str, default: f64) -> PyResult<Mem
     })
 }
 
-/// Build a Fin-Ray mesh (shared/SCENES.md §1). `params` keys: height, width, top_angle,
+/// Build a Fin-Ray mesh (docs/scenes.md §1). `params` keys: height, width, top_angle,
 /// n_crossbeams, inclination, connection ("rigid"/"simple"), elems_per_segment, and
 /// E_/b_/h_ + contact/back/ribs. Returns a dict of arrays.
 #[pyfunction]
