@@ -115,30 +115,48 @@ def shapes_figure(study: str, variants, rs, shape_node: int):
 
 
 def force_displacement_figure(studies: dict, results: dict, shape_node: int):
-    """F [N] against |d| [mm] at ``shape_node`` per design: the traced path up to its critical
-    point (marked ×: the maximum allowable force at that node), else the load-control path."""
-    fig = _new_figure(figsize=(4.0 * len(studies), 4.0))
+    """F [N, log scale] against |d| [mm] at ``shape_node`` per design: the arc-length path of the
+    maximum-allowable-force search up to its critical point (marked ×), or to the search limit
+    when there is none (marked ○); without that search, the load-control path. The band is the
+    study's force range."""
+    from .figures import readable_log_axis
+
+    fig = _new_figure(figsize=(4.0 * len(studies), 4.2))
     axes = fig.subplots(1, len(studies), squeeze=False)[0]
-    any_cp = False
+    any_path = False
     for ax, (study, variants) in zip(axes, studies.items()):
+        forces_all = []
         for (label, _), res, c in zip(variants, results[study], _COLORS):
             path = res.get("path", {}).get(shape_node) or res.get("path", {}).get(str(shape_node))
             curve = path or res["curve"].get(shape_node)
             if not curve:
                 continue
             f, d = np.array(curve).T
-            ax.plot(d * 1e3, f, "-", lw=1.4, color=c, label=label)
-            a = res.get("allowable", {}).get(shape_node)
-            if path and a and a["force"] is not None:
-                any_cp = True
-                ax.plot(a["displacement"] * 1e3, a["force"], "x", ms=8, mew=2, color=c)
+            keep = f > 0
+            f, d = f[keep], d[keep]
+            forces_all += list(f)
+            a = res.get("allowable", {}).get(shape_node) or res.get("allowable", {}).get(str(shape_node))
+            end = ""
+            if path:
+                any_path = True
+                if a and a["force"] is not None:
+                    ax.plot(a["displacement"] * 1e3, a["force"], "x", ms=9, mew=2, color=c, zorder=5)
+                    end = f" (× {a['force']:.2f} N)"
+                else:
+                    ax.plot(d[-1] * 1e3, f[-1], "o", ms=6, mfc="white", mec=c, zorder=5)
+                    end = " (no critical point)"
+            ax.plot(d * 1e3, f, "-", lw=1.4, color=c, label=label + end)
+        fs = results[study][0]["forces"]
+        ax.axhspan(min(fs), max(fs), color="0.85", zorder=0, lw=0)
+        readable_log_axis(ax, forces_all + list(fs))
         ax.set_title(study, fontsize="medium")
         ax.set_xlabel(f"|d| at node {shape_node} [mm]")
         ax.set_ylabel(f"F at node {shape_node} [N]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
-    if any_cp:
-        fig.suptitle("× = critical point (maximum allowable force at this node); curves traced by arc length",
+        ax.grid(alpha=0.3, which="major")
+        ax.legend(fontsize=7, loc="upper left")
+    if any_path:
+        fig.suptitle("paths traced by arc length to the first critical point (× = maximum allowable force "
+                     "at this node) or to the search limit (○); grey band: the study's forces",
                      fontsize="small")
     return fig
 
