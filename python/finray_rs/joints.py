@@ -48,9 +48,9 @@ class JointFinRay:
         modulus: "plane_stress" or "plane_strain"; nu: Poisson's ratio (plane strain, shear
             modulus G = E/(2(1+ν))).
         timoshenko: shear-deformable elements with κGA, κ = ``shear_factor`` (5/6, a
-            rectangle), default True; False = Euler–Bernoulli (the plain model).
-        With ``rigid_zones=0, timoshenko=False`` (and the plane-stress modulus) the model
-        is the plain :class:`FinRay`.
+            rectangle), default True; False = Euler–Bernoulli (the plain model). With
+            ``rigid_zones=0, timoshenko=False`` (and the plane-stress modulus) the model
+            is the plain :class:`FinRay`.
         elems_per_segment: flexible beam elements per segment (between the rigid zones).
         rigid_factor: stiffness multiplier of a rigid zone element.
         **finray: FinRay parameters (height, width | top_angle, n_crossbeams, inclination,

@@ -330,12 +330,13 @@ class Model:
             max_load_factor: stop (landing exactly) when the load factor reaches it; default
                 inf. The bifurcation's load factor must lie between ``min_load_factor`` and
                 it.
-            psi, max_steps, min_load_factor, max_path_length, max_displacement,
-                max_critical_points, detect_critical, locate_critical, bifurcation_tol,
-                target_iterations, min_arc_ratio, max_arc_ratio, max_arc_length, tol, tol_disp,
-                max_iter:
-                as in :meth:`solve_arclength` (``initial_load_step`` does not apply). Give a
-                stop: a secondary branch may be a closed loop (shallow arches).
+            other options: ``psi``, ``max_steps``, ``min_load_factor``, ``max_path_length``,
+                ``max_displacement``, ``max_critical_points``, ``detect_critical``,
+                ``locate_critical``, ``bifurcation_tol``, ``target_iterations``,
+                ``min_arc_ratio``, ``max_arc_ratio``, ``max_arc_length``, ``tol``,
+                ``tol_disp``, ``max_iter`` as in :meth:`solve_arclength`
+                (``initial_load_step`` does not apply). Give a stop: a secondary branch may
+                be a closed loop (shallow arches).
 
         Returns:
             :class:`Solution` of the secondary branch: state 0 is the bifurcation state at
@@ -375,8 +376,9 @@ class Model:
             adaptive, min_step: cut failed steps (down to ``min_step`` of the target) and
                 regrow them.
             max_load_factor: stop when |lambda| reaches it (None: never).
-            max_critical_points, detect_critical, locate_critical, bifurcation_tol, tol,
-                tol_disp, max_iter: as in :meth:`solve_arclength`.
+            other options: ``max_critical_points``, ``detect_critical``, ``locate_critical``,
+                ``bifurcation_tol``, ``tol``, ``tol_disp``, ``max_iter`` as in
+                :meth:`solve_arclength`.
 
         Returns:
             :class:`Solution`; its ``load_factors`` are the reaction of the controlled
