@@ -14,7 +14,7 @@ $(VENV)/.deps: pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --quiet --upgrade pip
 	$(PIP) install --quiet "maturin>=1.9.4,<2" "numpy>=1.22" "pytest>=7" "hypothesis>=6" "scipy>=1.9" "matplotlib>=3.5" "dask[distributed]>=2023.1" \
-		"mkdocs>=1.5,<2" "mkdocstrings[python]>=0.24"
+		"mkdocs>=1.5,<2" "mkdocstrings[python]>=0.24" "mypy>=1.8"
 	touch $@
 
 setup: $(VENV)/.deps

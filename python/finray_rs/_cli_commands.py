@@ -125,7 +125,7 @@ def _describe_design(d: dict) -> str:
     return ", ".join(parts)
 
 
-QUICK_GRID = {"n_crossbeams": [3, 4], "inclination": [math.radians(a) for a in (-10, 0, 10)],
+QUICK_GRID: dict[str, list] = {"n_crossbeams": [3, 4], "inclination": [math.radians(a) for a in (-10, 0, 10)],
               "h_ribs": [0.0008, 0.001]}
 
 

@@ -1,18 +1,33 @@
 """Type stubs of the Rust extension finray_rs._core (thin bindings; see finray_rs.Model)."""
 
-from typing import Any, Optional, TypedDict
+from typing import Any, Optional, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
 from numpy.typing import NDArray
 
+__all__ = [
+    "Model",
+    "build_finray",
+    "solve_arclength",
+    "solve_displacement",
+    "switch_branch",
+    "solve_load_cases",
+    "solve_models",
+    "profile_iteration",
+    "__version__",
+    "ForceEstimator",
+    "solve_prescribed",
+]
+
 __version__: str
 
+@final
 class Model:
     """A validated frame: pattern and symbolic factorization built once (rust/src/model.rs)."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         nodes: npt.NDArray[np.float64],  # (n, 2) [m]
         elements: npt.NDArray[np.int64],  # (m, 2)
         e: npt.NDArray[np.float64],  # (m,) [Pa]
@@ -20,7 +35,8 @@ class Model:
         inertia: npt.NDArray[np.float64],  # (m,) [m^4]
         fixed: npt.NDArray[np.bool_],  # (n, 3)
         releases: npt.NDArray[np.bool_],  # (m, 2)
-    ) -> None: ...
+        shear: Optional[npt.NDArray[np.float64]] = None,  # (m,) kappa G A [N], None = Euler-Bernoulli
+    ) -> "Model": ...
     @property
     def n_nodes(self) -> int: ...
     @property
@@ -77,11 +93,12 @@ def solve_prescribed(
     """Prescribed-displacement solve: the solve_load dict plus forces (k, p) [N or N m], the
     force each prescribed dof's constraint exerts per converged state."""
 
+@final
 class ForceEstimator:
     """Force estimator (rust/src/inverse.rs); keeps the last estimate as the warm start."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         model: Model,
         observed: list[int],  # nodes whose (u, w) are observed
         load_nodes: Optional[list[int]],  # known load nodes, or
@@ -93,7 +110,7 @@ class ForceEstimator:
         max_iter: int,
         locate_iter: int,
         newton_tol: float,
-    ) -> None: ...
+    ) -> "ForceEstimator": ...
     @property
     def n_params(self) -> int: ...
     def reset(self) -> None: ...
@@ -105,8 +122,8 @@ class ForceEstimator:
     def estimate_sequence(self, frames: npt.NDArray[np.float64]) -> dict[str, Any]:
         """frames (k, n_obs, 2) [m] -> the estimate fields stacked over frames (states (k, n, 3))
         plus times (k,) [s] per frame, measured in Rust."""
-class ArcOptions(TypedDict):
-    """Arc-length options (finray_rs.stability._arc_options builds them)."""
+class _ArcOptions(TypedDict):
+    """Arc-length options (finray_rs.stability._arc_options builds them); a typing-only name."""
     arc_length: float | None
     initial_load_step: float
     psi: float
@@ -129,7 +146,7 @@ class ArcOptions(TypedDict):
 
 def solve_arclength(
     model: Model, loads: NDArray[np.float64], distributed: NDArray[np.float64],
-    options: ArcOptions,
+    options: _ArcOptions,
 ) -> dict[str, Any]:
     """Arc-length trace; the dict of Model.solve_load plus "critical_points" (list of dicts:
     kind, load_factor, state (n, 3), mode (n, 3), eigenvalue, load_alignment,
@@ -138,7 +155,7 @@ def solve_arclength(
 def switch_branch(
     model: Model, loads: NDArray[np.float64], distributed: NDArray[np.float64],
     kind: str, load_factor: float, state: NDArray[np.float64], mode: NDArray[np.float64],
-    direction: float, amplitude: float, options: ArcOptions,
+    direction: float, amplitude: float, options: _ArcOptions,
 ) -> dict[str, Any]:
     """Branch switching at a bifurcation (rust/src/control/branch.rs): the critical point's
     kind ("bifurcation"), load factor, state (n, 3) and mode (n, 3); direction +1/-1; the

@@ -19,7 +19,9 @@ from .solution import Solution
 __all__ = ["solve_batch", "solve_load_cases", "solve_designs"]
 
 
-def _options(increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump, threads):
+def _options(
+    increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump, threads
+) -> tuple[tuple[int | None, bool, float, float, int, float, float], int | None]:
     if increments is not None:
         if isinstance(increments, bool) or int(increments) != increments or increments < 1:
             raise OptionsError(f"increments must be an int >= 1 or None, got {increments!r}")

@@ -20,6 +20,7 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -54,7 +55,7 @@ class Study:
         Wall time [s] summed over the ``finray.solve`` calls only.
     """
 
-    finray: object
+    finray: Any
     forces: tuple
     solutions: dict = field(default_factory=dict)
     failures: dict = field(default_factory=dict)
@@ -78,7 +79,7 @@ class Study:
 
     def magnitudes(self) -> dict:
         """``{node_i: {force_N: |d| [m] or None}}``, |d| = sqrt(u^2 + w^2) at Ci."""
-        out = {}
+        out: dict = {}
         for i in self.solutions:
             out[i] = {}
             for f in self.forces:
@@ -88,7 +89,7 @@ class Study:
 
     def components(self) -> dict:
         """``{node_i: {force_N: (u, w) [m] or None}}`` at the loaded node Ci."""
-        out = {}
+        out: dict = {}
         for i in self.solutions:
             out[i] = {}
             for f in self.forces:

@@ -105,7 +105,7 @@ class JointFinRay:
             if set(f.elements[e]) != {a, b_}:
                 raise RuntimeError("unexpected FinRay element order")  # pragma: no cover
         # every junction's members: node -> list of (segment index, direction away from node)
-        at = {}
+        at: dict = {}
         for s, (a, b_, _) in enumerate(segs):
             d = _unit(X[b_] - X[a])
             at.setdefault(int(a), []).append((s, d))

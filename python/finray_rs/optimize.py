@@ -65,7 +65,7 @@ def evaluate_tradeoff(design: dict, node: int = 2, force: float = 0.4, elems_per
         out["compliance"] = sol.displacement(finger.node(node)) / force
     except ConvergenceError as exc:  # past collapse already at the reference force
         out.update(compliance=math.inf, reason=str(exc).splitlines()[0])
-    best = (math.inf, None, None)
+    best: tuple = (math.inf, None, None)
     for i in range(1, finger.n_crossbeams + 1):
         a = finger.max_allowable_force(i)
         if a.found and a.force < best[0]:

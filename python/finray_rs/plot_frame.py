@@ -22,7 +22,7 @@ def _model_of(obj):
 
 def _draw_supports(ax, nodes_mm: np.ndarray, fixed: np.ndarray, size: float) -> None:
     """Clamped: filled square; pinned: triangle; roller: circle (open)."""
-    kinds = {"clamped": [], "pinned": [], "roller": []}
+    kinds: dict[str, list[int]] = {"clamped": [], "pinned": [], "roller": []}
     for i, (u, w, t) in enumerate(fixed):
         if u and w and t:
             kinds["clamped"].append(i)

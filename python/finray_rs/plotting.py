@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from .tables import finger_description, force_label
 __all__ = ["plot_deformed", "plot_study", "describe_finger"]
 
 _MM = 1000.0
-_UNDEFORMED = dict(color="0.62", linewidth=0.9, zorder=1)
+_UNDEFORMED: dict = dict(color="0.62", linewidth=0.9, zorder=1)
 
 
 def describe_finger(finray) -> str:
@@ -62,9 +63,9 @@ def _force_colors(n: int):
     return [cmap(t) for t in np.linspace(0.0, 0.82, n)]
 
 
-def _segments_mm(nodes: np.ndarray, elements: np.ndarray) -> np.ndarray:
-    """Element chords (m, 2, 2) in mm from node positions (n, 2) in m."""
-    return nodes[elements] * _MM
+def _segments_mm(nodes: np.ndarray, elements: np.ndarray) -> list:
+    """Element chords (m, 2, 2) in mm from node positions (n, 2) in m, as a list of (2, 2)."""
+    return list(nodes[elements] * _MM)
 
 
 def _normalize(solutions, forces):
@@ -246,7 +247,7 @@ def plot_deformed(
 
 def plot_study(
     finray,
-    results: Mapping[int, Mapping[float, object]],
+    results: Mapping[int, Mapping[float, Any]],
     path=None,
     *,
     title: str | None = None,
@@ -285,7 +286,7 @@ def plot_study(
         raise ValueError("results is empty: nothing to plot")
     forces = sorted({float(f) for cells in results.values() for f in cells})
     colors = _force_colors(len(forces))
-    color_of = dict(zip(forces, colors))
+    color_of: dict[float, Any] = dict(zip(forces, colors))
 
     # common view (mm) over every shape drawn, arrow tails and the base line
     base = np.asarray(finray.nodes, dtype=float)

@@ -244,7 +244,7 @@ def load_scene(path: str | Path) -> Scene:
         try:
             import tomllib
         except ImportError:  # Python < 3.11
-            import tomli as tomllib
+            import tomli as tomllib  # type: ignore[no-redef]
 
         try:
             data = tomllib.loads(text)

@@ -95,9 +95,9 @@ class PrescribedSolution(Solution):
             needed to hold the displacement. ``reactions`` holds them too, with the supports'.
     """
 
-    prescribed: np.ndarray = None
-    values: np.ndarray = None
-    forces: np.ndarray = None
+    prescribed: np.ndarray = None  # type: ignore[assignment]
+    values: np.ndarray = None  # type: ignore[assignment]
+    forces: np.ndarray = None  # type: ignore[assignment]
 
     def force(self, node: int) -> np.ndarray:
         """(3,) (fx [N], fy [N], m [N m]) the constraints exert at ``node`` in the last state
@@ -415,7 +415,7 @@ class ForceEstimator:
             raise ModelError(f"{name} must have shape ({k}, 2) = (u, w) [m] per observed node, got {y.shape}")
         return y
 
-    def _sigma(self, ssr: np.ndarray):
+    def _sigma(self, ssr):
         """(sigma, estimated?) per frame."""
         if self.sigma is not None:
             return np.full(np.shape(ssr), self.sigma), False

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -78,9 +79,11 @@ def _from_fields(d: dict, path) -> tuple:
             step=int(d[f"cp{j}_step"]),
             loads=np.asarray(d[f"cp{j}_loads"], dtype=float) if f"cp{j}_loads" in d else None))
     stop = str(d["stop_reason"])
+    arrays: dict[str, Any] = {k: np.asarray(d[k]) for k in _ARRAYS}
+    counts: dict[str, Any] = {k: int(d[k]) for k in _INTS}
     sol = Solution(
-        **{k: np.asarray(d[k]) for k in _ARRAYS},
-        **{k: int(d[k]) for k in _INTS},
+        **arrays,
+        **counts,
         converged=bool(d["converged"]),
         critical_points=tuple(cps),
         path_length=np.asarray(d["path_length"], dtype=float) if "path_length" in d else None,
@@ -122,7 +125,8 @@ def save_solution(solution, path, model=None) -> Path:
     if path.suffix == ".json":
         path.write_text(json.dumps({k: _json_value(v) for k, v in fields.items()}))
     elif path.suffix == ".npz":
-        np.savez_compressed(path, **{k: np.asarray(v) for k, v in fields.items()})
+        arrays: dict[str, Any] = {k: np.asarray(v) for k, v in fields.items()}
+        np.savez_compressed(path, **arrays)
     else:
         raise ValueError(f"{path}: use a .npz or .json file name")
     return path

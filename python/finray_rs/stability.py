@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -185,7 +186,7 @@ def _arc_options(
     tol=1e-8,
     tol_disp=1e-8,
     max_iter=30,
-) -> dict:
+) -> Any:  # the _core._ArcOptions dict
     """The arc-length options (documented at :meth:`finray_rs.Model.solve_arclength`) as the
     dict the Rust core takes; types checked here, ranges in Rust."""
     watch = None

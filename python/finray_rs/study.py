@@ -91,7 +91,8 @@ def evaluate_design(
     t0 = time.perf_counter()
     for i in range(1, k + 1):
         node = finger.node(i)
-        disp, uw = [], []
+        disp: list = []
+        uw: list = []
         for fi, force in enumerate(forces):
             try:
                 sol = finger.solve(i, force, **opts)

@@ -285,7 +285,7 @@ class ContinuumSolver:
                         break
                     trial[self.free] += du
                     if rn <= tol * np.linalg.norm((lam + step) * ff) and np.linalg.norm(du) <= tol_disp * max(
-                        np.linalg.norm(trial), 1e-30
+                        float(np.linalg.norm(trial)), 1e-30
                     ):
                         ok = True
                         break

@@ -25,7 +25,7 @@ def finger_segments(finger) -> list[tuple[np.ndarray, np.ndarray, float]]:
     """
     nodes = finger.nodes
     cj, bj = finger.contact_junctions, finger.back_junctions
-    h = {int(m): None for m in np.unique(finger.member)}
+    h: dict[int, float] = {int(m): 0.0 for m in np.unique(finger.member)}
     for m in h:
         e = np.flatnonzero(finger.member == m)[0]
         # I = b h³ / 12, A = b h  ->  h = sqrt(12 I / A)

@@ -119,6 +119,7 @@ def beam_displacements(
     from .. import FinRay
     from ..joints import JointFinRay
 
+    finger: FinRay | JointFinRay
     if joints is None:
         finger = FinRay(**params, elems_per_segment=elems_per_segment)
     else:
