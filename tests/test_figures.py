@@ -163,3 +163,11 @@ def test_frame_plot_and_docs_figure():
     finally:
         sys.path.pop(0)
     _check(make_finger_figure.finger_figure(), 130)
+
+
+def test_scene_figure_of_finray_solve():
+    from finray_rs.figures import scene_figure
+    from finray_rs.scene import load_scene, solve_scene
+
+    results = solve_scene(load_scene(ROOT / "examples" / "design_variants.toml"))
+    _check(scene_figure(results), 120)

@@ -164,3 +164,32 @@ def test_plot_of_a_finger_and_of_a_solution(finger):
     fig = sol.plot(finger, loads=finger.point_load(2, 0.8), color_by="axial")
     assert "pinned support" not in fig.axes[0].get_legend_handles_labels()[1]
     assert fr.plot(finger).axes
+
+
+def test_angles_in_degrees_equal_angles_in_radians():
+    import math
+
+    a = fr.FinRay(top_angle_deg=35, inclination_deg=-5, elems_per_segment=1)
+    b = fr.FinRay(top_angle=math.radians(35), inclination=math.radians(-5), elems_per_segment=1)
+    assert np.array_equal(a.nodes, b.nodes)
+    with pytest.raises(fr.ModelError, match="not both"):
+        fr.FinRay(top_angle=0.5, top_angle_deg=30)
+
+
+def test_finray_solve_writes_the_full_state_and_a_figure(tmp_path, capsys):
+    from finray_rs.cli import main
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    out, png = tmp_path / "r.json", tmp_path / "s.png"
+    assert main(["solve", str(root / "examples" / "default_finger.toml"), "--out", str(out),
+                 "--figure", str(png)]) == 0
+    res = json.loads(out.read_text())["results"][0]
+    n = len(res["nodes_m"])
+    case = res["cases"][0]
+    state = np.array(case["state"])
+    assert state.shape == (n, 3) and np.array(case["reactions"]).shape == (n, 3)
+    # the reported junction displacements are rows of the full state
+    finger = fr.FinRay(segment_elems=res["segment_elems"]) if res["segment_elems"] else None
+    if finger is not None:
+        assert np.allclose(state[finger.node(2), :2], case["uw_m"][1])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

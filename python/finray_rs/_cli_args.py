@@ -114,7 +114,7 @@ examples:
 _SOLVE_EXAMPLES = """\
 examples:
   finray solve examples/default_finger.toml
-  finray solve examples/default_finger.toml --out results.json
+  finray solve examples/default_finger.toml --out results.json --figure shapes.png
 """
 
 _OPTIMIZE_EXAMPLES = f"""\
@@ -177,7 +177,11 @@ def _add_solve(sub) -> None:
                        "[mm] of every case; optionally write the results as JSON and a figure.",
                        epilog=_SOLVE_EXAMPLES, formatter_class=_FMT)
     p.add_argument("scene", help="scene file (.toml or .json); see finray_rs.scene for the format")
-    p.add_argument("--out", default=None, metavar="FILE", help="write the results as JSON to FILE")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="write the results as JSON to FILE: reported junctions, and per case the full "
+                        "final state (u, w [m], theta [rad]) of every node and the reactions")
+    p.add_argument("--figure", default=None, metavar="PNG",
+                   help="draw every finger undeformed and deformed under each load case")
 
 
 def _add_optimize(sub) -> None:

@@ -32,6 +32,10 @@ def solve_command(args: Namespace) -> int:
     from .errors import FinrayError
     from .scene import load_scene, solve_scene
 
+    if args.figure is not None:
+        hint = _plot_check(False)
+        if hint:
+            return error(hint.replace("--no-plot", "leave out --figure"))
     try:
         scene = load_scene(args.scene)
         results = solve_scene(scene)
@@ -54,6 +58,14 @@ def solve_command(args: Namespace) -> int:
         except OSError as exc:
             return error(f"cannot write {args.out}: {exc}")
         print(f"\nwrote {os.path.abspath(args.out)}")
+    if args.figure:
+        from .figures import scene_figure
+
+        try:
+            scene_figure(results).savefig(args.figure, dpi=120)
+        except OSError as exc:
+            return error(f"cannot write {args.figure}: {exc}")
+        print(f"wrote {os.path.abspath(args.figure)}")
     return 0
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["tradeoff_figure", "readable_log_axis"]
+__all__ = ["tradeoff_figure", "readable_log_axis", "scene_figure"]
 
 
 def readable_log_axis(ax, values, axis: str = "y") -> None:
@@ -52,4 +52,43 @@ def tradeoff_figure(res, min_allowable: float, node: int):
     ax.set_ylabel("maximum allowable force [N]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
+    return fig
+
+
+def scene_figure(results: list):
+    """The fingers of a solved scene (:func:`finray_rs.scene.solve_scene`), one panel each:
+    undeformed (grey) and deformed under every load case (x, y in mm)."""
+    from ._mpl import require_matplotlib
+
+    matplotlib = require_matplotlib()
+    import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.collections import LineCollection
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    n = len(results)
+    fig = Figure(figsize=(4.2 * n, 5.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, n, squeeze=False)[0]
+    cmap = matplotlib.colormaps["viridis"]
+    for ax, res in zip(axes, results):
+        nodes = np.asarray(res["nodes_m"]) * 1e3
+        el = np.asarray(res["elements"], dtype=int)
+        ax.add_collection(LineCollection(list(nodes[el]), colors="0.45", linewidths=0.8, linestyles="--", zorder=3))
+        handles = [Line2D([], [], color="0.45", lw=0.8, ls="--", label="undeformed")]
+        cases = res["cases"]
+        for j, case in enumerate(cases):
+            c = cmap(0.82 * j / max(len(cases) - 1, 1))
+            pos = nodes + np.asarray(case["state"])[:, :2] * 1e3
+            ax.add_collection(LineCollection(list(pos[el]), colors=[c], linewidths=1.5))
+            handles.append(Line2D([], [], color=c, lw=1.5, label=case["load"]))
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.autoscale_view()
+        ax.margins(0.08)
+        ax.set_title(res["name"], fontsize="medium")
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.grid(alpha=0.3)
+        ax.legend(handles=handles, fontsize="small", loc="upper right")
     return fig

@@ -56,6 +56,7 @@ class FinRay:
         E: Young's modulus [Pa] (2e7); b: out-of-plane width [m] (0.020); h: in-plane
             thickness [m] (0.001). Each a scalar or a dict with keys "contact", "back", "ribs".
         elems_per_segment: beam elements between neighbouring junctions (4).
+        top_angle_deg, inclination_deg: the same angles in degrees, instead of radians.
         segment_elems: optional per-segment element counts overriding elems_per_segment:
             3k + 2 ints, in the order contact segments C0-C1 .. Ck-T, back segments B0-B1 ..
             Bk-T, ribs 1..k (see :mod:`finray_rs.adaptive` to choose them for a target).
@@ -78,7 +79,17 @@ class FinRay:
         h: MemberValue = 0.001,
         elems_per_segment: int = 4,
         segment_elems=None,
+        top_angle_deg: float | None = None,
+        inclination_deg: float | None = None,
     ):
+        if top_angle_deg is not None:
+            if top_angle is not None:
+                raise ModelError("give either top_angle [rad] or top_angle_deg [deg], not both")
+            top_angle = math.radians(float(top_angle_deg))
+        if inclination_deg is not None:
+            if inclination != 0.0:
+                raise ModelError("give either inclination [rad] or inclination_deg [deg], not both")
+            inclination = math.radians(float(inclination_deg))
         if width is not None and top_angle is not None:
             raise ModelError("give either width or top_angle, not both")
         for name, v in (("n_crossbeams", n_crossbeams), ("elems_per_segment", elems_per_segment)):

@@ -285,8 +285,10 @@ def solve_scene(scene: Scene) -> list[dict]:
     error of the reported junction displacements is below the target.
 
     Returns one dict per finger: name, elems_per_segment, estimated_error (None without a
-    target), and ``cases``: per load case the label, the reported junctions, their (u, w) [m]
-    and magnitudes, Newton iterations and factorizations.
+    target), the mesh (``nodes_m`` (n, 2) [m], ``elements`` (m, 2)), and ``cases``: per load
+    case the label, the reported junctions, their (u, w) [m] and magnitudes, Newton iterations
+    and factorizations, the full final ``state`` (n, 3) (u [m], w [m], theta [rad]) and the
+    ``reactions`` (n, 3) [N, N m].
     """
     results = []
     for spec in scene.fingers:
@@ -320,6 +322,8 @@ def solve_scene(scene: Scene) -> list[dict]:
                 "elems_per_segment": eps if isinstance(eps, int) else None,
                 "segment_elems": eps if isinstance(eps, list) else None,
                 "estimated_error": estimate,
+                "nodes_m": finger.nodes.tolist(),
+                "elements": finger.elements.tolist(),
                 "cases": [
                     {
                         "load": case.label,
@@ -328,6 +332,8 @@ def solve_scene(scene: Scene) -> list[dict]:
                         "displacement_m": np.linalg.norm(uw, axis=1).tolist(),
                         "iterations": sol.n_iterations,
                         "factorizations": sol.n_factorizations,
+                        "state": sol.displacements.tolist(),
+                        "reactions": sol.reactions.tolist(),
                     }
                     for case, sol, uw in cases
                 ],
