@@ -193,3 +193,30 @@ def test_finray_solve_writes_the_full_state_and_a_figure(tmp_path, capsys):
     if finger is not None:
         assert np.allclose(state[finger.node(2), :2], case["uw_m"][1])
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_force_displacement_curve_of_any_dof_marks_the_critical_point():
+    pytest.importorskip("matplotlib")
+    from finray_rs.plot_frame import plot_curve
+
+    finger = fr.FinRay()
+    a = finger.max_allowable_force(4)
+    fig = plot_curve(a.solution, finger.node(4), "u", reference_force=1.0)
+    ax = fig.axes[0]
+    line, marker = ax.lines[0], ax.lines[1]
+    assert np.allclose(line.get_ydata(), a.solution.load_factors)
+    assert np.isclose(marker.get_ydata()[0], a.force)
+    assert np.isclose(marker.get_xdata()[0], a.displacement[0] * 1e3)
+
+
+def test_animation_of_the_path_has_one_frame_per_state(tmp_path):
+    pytest.importorskip("matplotlib")
+    from PIL import Image
+
+    from finray_rs.plot_frame import animate
+
+    model, loads = _cantilever()
+    sol = model.solve(loads, increments=4)
+    path = animate(model, sol, tmp_path / "path.gif", loads=loads)
+    with Image.open(path) as im:
+        assert im.n_frames == len(sol.states)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot"]
+__all__ = ["plot", "plot_curve", "animate"]
 
 _MM = 1000.0
 
@@ -137,3 +137,73 @@ def plot(model, solution=None, *, loads=None, ax=None, scale: float = 1.0, color
         ax.set_title(title)
     ax.legend(loc="best", fontsize="small", framealpha=0.9)
     return fig
+
+
+def plot_curve(solution, node: int, dof="u", *, reference_force: float = 1.0, ax=None, label=None):
+    """Force against one displacement of ``node`` along the solution's path.
+
+    x: the displacement (u or w [mm], theta [deg], or "magnitude" [mm]); y: load factor times
+    ``reference_force`` [N] (with the default 1.0 the load factor itself). Critical points on
+    the path are marked ×. Returns the Figure."""
+    from ._mpl import require_matplotlib
+
+    require_matplotlib()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    lam, x = solution.curve(node, dof)
+    angle = dof in ("theta", 2)
+    x = np.degrees(x) if angle else x * _MM
+    if ax is None:
+        fig = Figure(figsize=(5.0, 3.8), layout="constrained")
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot()
+    ax.plot(x, lam * reference_force, "-", lw=1.5, label=label)
+    j = {"u": 0, "w": 1, "theta": 2}.get(dof, dof)
+    for cp in solution.critical_points:
+        st = np.asarray(cp.state)[node]
+        cx = np.hypot(st[0], st[1]) * _MM if dof == "magnitude" else (
+            np.degrees(st[2]) if angle else st[j] * _MM)
+        ax.plot(cx, cp.load_factor * reference_force, "x", ms=9, mew=2, color="#b5432b")
+    name = {"u": "u", 0: "u", "w": "w", 1: "w", "theta": "θ", 2: "θ", "magnitude": "|d|"}[dof]
+    ax.set_xlabel(f"{name} at node {node} [{'deg' if angle else 'mm'}]")
+    ax.set_ylabel("force [N]" if reference_force != 1.0 else "load factor (× reference load)")
+    ax.grid(alpha=0.3)
+    if label:
+        ax.legend(fontsize="small")
+    return ax.figure
+
+
+def animate(model, solution, path, *, fps: int = 8, scale: float = 1.0, loads=None, dpi: int = 100):
+    """Write the solution's path as an animation, one frame per state: a ``.gif`` (Pillow,
+    installed with matplotlib) or any format of an installed matplotlib movie writer (e.g.
+    ``.mp4`` with ffmpeg). Returns the path."""
+    from ._mpl import require_matplotlib
+
+    require_matplotlib()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig = plot(model, solution, loads=loads, scale=scale, state=0)
+    ax = fig.axes[0]
+    m = _model_of(model)
+    nodes = np.asarray(m.nodes, dtype=float)
+    elements = np.asarray(m.elements, dtype=int)
+    states = np.asarray(solution.states, dtype=float)
+    every = np.vstack([nodes + scale * st[:, :2] for st in states]) * _MM
+    ax.update_datalim(every)
+    ax.autoscale_view()
+    deformed = next(c for c in ax.collections if c.get_label() == "deformed")
+    title = ax.set_title("")
+
+    def frame(k):
+        deformed.set_segments(list((nodes + scale * states[k][:, :2])[elements] * _MM))
+        title.set_text(f"state {k}: load factor {float(solution.load_factors[k]):.4g}")
+        return deformed, title
+
+    anim = FuncAnimation(fig, frame, frames=len(states), blit=False)
+    path = str(path)
+    if path.endswith(".gif"):
+        anim.save(path, writer=PillowWriter(fps=fps), dpi=dpi)
+    else:
+        anim.save(path, fps=fps, dpi=dpi)
+    return path
