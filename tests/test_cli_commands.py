@@ -164,3 +164,12 @@ def test_without_matplotlib_no_plot_still_works(no_matplotlib, tmp_path, capsys)
 def test_without_matplotlib_the_plot_functions_raise_the_hint(no_matplotlib):
     with pytest.raises(ImportError, match=r"finray_rs\[plot\]"):
         finray_rs.plot(finray_rs.FinRay(elems_per_segment=1))
+
+
+@pytest.mark.parametrize("argv", [["-k", "3", "--no-plot", "run"], ["run", "-k", "3", "--no-plot"],
+                                  ["-k", "3", "run", "--no-plot"]])
+def test_run_options_count_before_and_after_the_subcommand(argv):
+    from finray_rs._cli_args import build_parser
+
+    args = build_parser().parse_args(argv)
+    assert (args.command, args.crossbeams, args.no_plot, args.elems) == ("run", 3, True, 4)

@@ -125,26 +125,33 @@ examples:
 """
 
 
-def _run_options() -> argparse.ArgumentParser:
+def _run_options(suppress: bool = False) -> argparse.ArgumentParser:
+    """The run options; with ``suppress`` (for the ``run`` subparser) an option left out keeps
+    the value given before the subcommand (``finray -k 3 run`` = ``finray run -k 3``)."""
     p = argparse.ArgumentParser(add_help=False)
+
+    def d(value):
+        return argparse.SUPPRESS if suppress else value
+
     g = p.add_argument_group("finger and loads (run)")
-    g.add_argument("--crossbeams", "-k", type=bounded_int(1, MAX_CROSSBEAMS), default=4, metavar="K",
+    g.add_argument("--crossbeams", "-k", type=bounded_int(1, MAX_CROSSBEAMS), default=d(4), metavar="K",
                    help=f"number of crossbeams (ribs), 1..{MAX_CROSSBEAMS}, default 4")
-    g.add_argument("--top-angle", type=finite_float, default=None, metavar="DEG",
+    g.add_argument("--top-angle", type=finite_float, default=d(None), metavar="DEG",
                    help="angle at the tip between contact and back side [deg]; "
                         "W = H tan(angle) (default: W = 40 mm, i.e. 29.05 deg)")
-    g.add_argument("--inclination", type=finite_float, default=0.0, metavar="DEG",
+    g.add_argument("--inclination", type=finite_float, default=d(0.0), metavar="DEG",
                    help="rib angle from horizontal [deg], positive rising toward the back side (default 0)")
-    g.add_argument("--connection", choices=("rigid", "simple"), default="rigid",
+    g.add_argument("--connection", choices=("rigid", "simple"), default=d("rigid"),
                    help="rib-to-side connection: rigid (default) or simple (pinned)")
-    g.add_argument("--elems", type=bounded_int(1, MAX_ELEMS), default=4, metavar="N",
+    g.add_argument("--elems", type=bounded_int(1, MAX_ELEMS), default=d(4), metavar="N",
                    help="beam elements per segment between junctions (default 4)")
-    g.add_argument("--forces", type=force_list, default=DEFAULT_FORCES, metavar="F1,F2,...",
+    g.add_argument("--forces", type=force_list, default=d(DEFAULT_FORCES), metavar="F1,F2,...",
                    help="forces [N], comma-separated (default 0.2,0.4,0.6,0.8)")
-    g.add_argument("--out", default=".", metavar="DIR",
+    g.add_argument("--out", default=d("."), metavar="DIR",
                    help=f"directory for {PNG_NAME} (default: current directory)")
-    g.add_argument("--no-plot", action="store_true", help="do not write the PNG (no matplotlib needed)")
-    g.add_argument("--csv", default=None, metavar="FILE",
+    g.add_argument("--no-plot", action="store_true", default=d(False),
+                   help="do not write the PNG (no matplotlib needed)")
+    g.add_argument("--csv", default=d(None), metavar="FILE",
                    help="also write the results as CSV (node, force [N], |d|, u, w [mm])")
     return p
 
@@ -222,7 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=_RUN_EXAMPLES + "\ncommand help: finray COMMAND --help\n")
     p.add_argument("--version", action="version", version=f"finray {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", title="commands")
-    sub.add_parser("run", parents=[run_opts], help="the design study of one finger (the default)",
+    sub.add_parser("run", parents=[_run_options(suppress=True)], help="the design study of one finger (the default)",
                    description="The design study of one finger: a dead point force F along +x at each "
                    "contact-side node in turn; displacement tables [mm] and a figure.",
                    epilog=_RUN_EXAMPLES, formatter_class=_FMT)
