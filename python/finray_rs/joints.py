@@ -48,9 +48,9 @@ class JointFinRay:
         modulus: "plane_stress" or "plane_strain"; nu: Poisson's ratio (plane strain, shear
             modulus G = E/(2(1+ν))).
         timoshenko: shear-deformable elements with κGA, κ = ``shear_factor`` (5/6, a
-            rectangle), default True; False = Euler–Bernoulli (the plain model).
-        With ``rigid_zones=0, timoshenko=False`` (and the plane-stress modulus) the model
-        is the plain :class:`FinRay`.
+            rectangle), default True; False = Euler–Bernoulli (the plain model). With
+            ``rigid_zones=0, timoshenko=False`` (and the plane-stress modulus) the model
+            is the plain :class:`FinRay`.
         elems_per_segment: flexible beam elements per segment (between the rigid zones).
         rigid_factor: stiffness multiplier of a rigid zone element.
         **finray: FinRay parameters (height, width | top_angle, n_crossbeams, inclination,
@@ -105,7 +105,7 @@ class JointFinRay:
             if set(f.elements[e]) != {a, b_}:
                 raise RuntimeError("unexpected FinRay element order")  # pragma: no cover
         # every junction's members: node -> list of (segment index, direction away from node)
-        at = {}
+        at: dict = {}
         for s, (a, b_, _) in enumerate(segs):
             d = _unit(X[b_] - X[a])
             at.setdefault(int(a), []).append((s, d))
@@ -172,12 +172,14 @@ class JointFinRay:
         """Node index of contact-side junction Ci (0 = C0, k + 1 = T)."""
         return self.finger.node(i)
 
-    def point_load(self, i: int, force: float) -> np.ndarray:
-        """(n, 3) loads: the dead force (force [N], 0) at Ci."""
+    def point_load(self, i: int, force) -> np.ndarray:
+        """(n, 3) loads: the dead force at Ci: a magnitude F [N] = (F, 0), or (fx, fy) [N]."""
+        from .finray import force_vector
+
         loads = np.zeros((len(self.nodes), 3))
-        loads[self.node(i), 0] = float(force)
+        loads[self.node(i), :2] = force_vector(force)
         return loads
 
-    def solve(self, node: int, force: float, **options) -> Solution:
+    def solve(self, node: int, force, **options) -> Solution:
         """Equilibrium under ``force`` [N] at contact junction ``node`` (see Model.solve)."""
         return self.model.solve(self.point_load(node, force), **options)

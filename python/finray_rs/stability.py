@@ -1,5 +1,5 @@
 """Path following past limit points: arc-length and displacement control, critical points and
-the maximum allowable force of a Fin-Ray finger (shared/SCENES.md section 1).
+the maximum allowable force of a Fin-Ray finger (docs/scenes.md section 1).
 
 The numerics run in Rust (rust/src/control/{arclength,displacement,critical,branch}.rs); this
 module normalises arguments and wraps the results. Use it through :meth:`Model.solve_arclength`,
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -77,7 +78,7 @@ class CriticalPoint:
 
 @dataclass(frozen=True)
 class MaxAllowableForce:
-    """The maximum allowable force of a loaded node (SCENES.md section 1): the smallest force
+    """The maximum allowable force of a loaded node (docs/scenes.md section 1): the smallest force
     on the path at which the constrained tangent stops being positive definite.
 
     Attributes:
@@ -185,7 +186,7 @@ def _arc_options(
     tol=1e-8,
     tol_disp=1e-8,
     max_iter=30,
-) -> dict:
+) -> Any:  # the _core._ArcOptions dict
     """The arc-length options (documented at :meth:`finray_rs.Model.solve_arclength`) as the
     dict the Rust core takes; types checked here, ranges in Rust."""
     watch = None
