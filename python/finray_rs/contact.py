@@ -28,6 +28,7 @@ import numpy as np
 from . import _core
 from .errors import ContactError, ConvergenceError, ModelError, OptionsError
 from .model import Model
+from .selfcontact import SelfContactError, member_thickness
 
 __all__ = [
     "Circle",
@@ -182,13 +183,6 @@ class Surface:
     offset: np.ndarray
 
 
-def _thickness(model_or_finger) -> np.ndarray | None:
-    a, i = getattr(model_or_finger, "A", None), getattr(model_or_finger, "I", None)
-    if a is None or i is None:
-        return None
-    return np.sqrt(12.0 * np.asarray(i, float) / np.asarray(a, float))
-
-
 def contact_surface(finger) -> Surface:
     """The outer skin of a finger's contact side (the line x = 0 from C0 to the tip), from the
     base up: the elements whose two undeformed nodes lie on it, the skin facing -x, offset h/2
@@ -204,23 +198,8 @@ def contact_surface(finger) -> Surface:
     idx = idx[np.argsort(mid)]
     dy = nodes[els[idx, 1], 1] - nodes[els[idx, 0], 1]
     side = np.where(dy > 0, 1.0, -1.0)
-    h = _thickness(finger)
-    if h is None or len(h) != len(els):
-        h = _joint_thickness(finger, len(els))
+    h = member_thickness(finger)
     return Surface(idx.astype(np.int64), side, 0.5 * h[idx])
-
-
-def _joint_thickness(finger, m: int) -> np.ndarray:
-    base = getattr(finger, "finger", None)
-    if base is None:
-        raise ModelError("cannot tell the member thickness: pass a Surface with its offsets")
-    # a JointFinRay keeps the plain finger it was built from; its contact side has one
-    # thickness (the "contact" member)
-    contact = np.asarray(base.member) == 0
-    h = _thickness(base)[contact]
-    if not np.allclose(h, h[0]):
-        raise ModelError("the contact side's thickness varies: pass a Surface with its offsets")
-    return np.full(m, float(h[0]))
 
 
 class ContactPoint(NamedTuple):
@@ -272,6 +251,18 @@ class ContactSolution:
 
     def __len__(self) -> int:
         return len(self.travel)
+
+    def _head(self, n: int) -> "ContactSolution":
+        """The first ``n`` states (a copy sharing nothing with this one)."""
+        import copy
+
+        out = copy.copy(self)
+        for name in ("travel", "displacements", "positions", "reactions", "iterations", "residuals",
+                     "penetrations", "negative_eigenvalues", "stable", "min_gaps"):
+            setattr(out, name, getattr(self, name)[:n].copy())
+        keep = self.table["state"] < n
+        out.table = {key: v[keep].copy() for key, v in self.table.items()}
+        return out
 
     def __repr__(self) -> str:
         if len(self) == 0:
@@ -397,6 +388,8 @@ def solve_contact(
             and the depth), or presses on a supported point.
         ConvergenceError: a step did not converge even when cut to ``min_step``; its
             ``solution`` holds the converged states.
+        SelfContactError: the finger touches itself (two members, or a node below its
+            base): its ``solution`` holds the states before.
         ModelError, OptionsError: bad bodies, surface or options.
     """
     model = model_or_finger if isinstance(model_or_finger, Model) else getattr(model_or_finger, "model", None)
@@ -420,6 +413,7 @@ def solve_contact(
         model._core, [int(e) for e in els], side, offset, [b._tuple() for b in bodies],
         float(travel), int(steps), float(tol), float(tol_disp), int(max_iter), float(tol_gap),
         0.0 if skin_tol is None else float(skin_tol), float(min_step), int(max_states),
+        member_thickness(model), None if model_or_finger is model else 0.0,
     )
     sol = ContactSolution(d, len(bodies)) if "travel" in d else None
     if err is None:
@@ -427,6 +421,8 @@ def solve_contact(
     kind, msg = err
     if kind == "contact":
         raise ContactError(msg, sol)
+    if kind == "self-contact":
+        raise SelfContactError(msg, None, sol)
     if kind == "convergence":
         e = ConvergenceError(msg)
         e.solution = sol

@@ -47,6 +47,10 @@ pub enum Error {
     /// start, a body pressing on a supported point).
     #[error("contact: {0}")]
     Contact(String),
+
+    /// A path reached a state in which members touch each other (or pass below the base).
+    #[error("self-contact: {0}")]
+    SelfContact(String),
 }
 
 pub type Result<T> = std::result::Result<T, Error>;

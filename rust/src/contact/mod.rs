@@ -1,9 +1,11 @@
 //! Contact of the beam model with rigid bodies: shapes and their signed distances
-//! ([`shapes`]), the finger's skin and its gap to a body ([`skin`]), and the frictionless
-//! contact solve inside the sparse Newton ([`solve`]). Derivatives of the skin kinematics come
+//! ([`shapes`]), the finger's skin and its gap to a body ([`skin`]), the frictionless
+//! contact solve inside the sparse Newton ([`solve`]), and the detection of members touching
+//! each other ([`selfcheck`]). Derivatives of the skin kinematics come
 //! from the small forward-mode AD type of [`dual`].
 
 pub mod dual;
+pub mod selfcheck;
 pub mod shapes;
 pub mod skin;
 pub mod solve;

@@ -25,6 +25,7 @@
 
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
+use super::selfcheck::{SelfContact, SelfContactCheck};
 use super::shapes::{Body, Pose};
 use super::skin::{SkinKinematics, Surface};
 use crate::assembly::{assemble, NO_SLOT};
@@ -266,6 +267,8 @@ pub struct ContactProblem<'m> {
     bodies: Vec<MovingBody>,
     /// the contact-stiffness scale r of the active-set test [N/m]
     r: f64,
+    /// members touching each other end the path (None: not checked)
+    self_check: Option<SelfContactCheck>,
 }
 
 /// Why one Newton solve at a fixed pose failed.
@@ -284,6 +287,8 @@ enum StepFailure {
     /// the skin kept penetrating between its contact points by more than the allowed overlap
     /// while the points were moved
     Penetration,
+    /// the converged state has members touching each other
+    SelfContact(SelfContact),
 }
 
 impl std::fmt::Display for StepFailure {
@@ -294,6 +299,16 @@ impl std::fmt::Display for StepFailure {
             Self::NotFinite => write!(f, "a non-finite value appeared"),
             Self::Singular => write!(f, "the tangent became singular"),
             Self::Cycling => write!(f, "the active contact set kept changing (cycling)"),
+            Self::SelfContact(SelfContact::Members { a, b, distance, allowed }) => write!(
+                f,
+                "the finger touches itself: elements {a} and {b} are {distance:.4e} m apart, \
+                 closer than their skins allow ({allowed:.4e} m); member-to-member contact is \
+                 not modelled"
+            ),
+            Self::SelfContact(SelfContact::BelowBase { node, depth }) => write!(
+                f,
+                "node {node} lies {depth:.4e} m below the base plane"
+            ),
             Self::Penetration => write!(
                 f,
                 "the skin kept penetrating a body between its contact points (skin_tol) \
@@ -358,7 +373,25 @@ impl<'m> ContactProblem<'m> {
             kins,
             bodies,
             r,
+            self_check: None,
         })
+    }
+
+    /// Check every converged state for self-contact (members touching, nodes below the base
+    /// plane y = `base`). A step whose state touches is cut (a large step can jump across
+    /// the path onto a folded-through state); touching at the smallest step ends the path
+    /// with [`Error::SelfContact`].
+    pub fn with_self_contact_check(mut self, thickness: &[f64], base: Option<f64>) -> Result<Self> {
+        if thickness.len() != self.model.n_elements()
+            || thickness.iter().any(|h| !(h.is_finite() && *h >= 0.0))
+        {
+            return Err(Error::InvalidInput(format!(
+                "self-contact check: thickness needs {} finite values >= 0",
+                self.model.n_elements()
+            )));
+        }
+        self.self_check = Some(SelfContactCheck::new(self.model, thickness, base));
+        Ok(self)
     }
 
     fn element_free(&self, k: usize) -> [usize; 6] {
@@ -865,7 +898,17 @@ impl<'m> ContactProblem<'m> {
             };
             let mut trial = state.clone();
             let saved = lam.clone();
-            match self.settle(&mut ws, &mut trial, &mut lam, t_new, ctl) {
+            let mut outcome = self.settle(&mut ws, &mut trial, &mut lam, t_new, ctl);
+            if outcome.is_ok() {
+                if let Some(hit) = self
+                    .self_check
+                    .as_ref()
+                    .and_then(|c| c.check(model, &trial))
+                {
+                    outcome = Err(StepFailure::SelfContact(hit));
+                }
+            }
+            match outcome {
                 Ok(c) => {
                     let its = c.iterations;
                     path.n_iterations += its;
@@ -889,6 +932,9 @@ impl<'m> ContactProblem<'m> {
                             StepFailure::Supported { .. } => {
                                 Error::Contact(format!("at travel {t_new:.6e} m: {e}"))
                             }
+                            StepFailure::SelfContact(_) => Error::SelfContact(format!(
+                                "at travel {t_new:.6e} m (last state without it: {t:.6e} m): {e}"
+                            )),
                             _ => Error::Convergence(format!(
                                 "the contact step from travel {t:.6e} m to {t_new:.6e} m did not \
                                  converge even when cut to {:.3e} m: {e}",

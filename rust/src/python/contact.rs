@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::{array2, rows, PyModel};
+use crate::contact::selfcheck::{SelfContact, SelfContactCheck};
 use crate::contact::solve::ContactPath;
 use crate::contact::{
     Body, ContactControl, ContactProblem, Motion, MovingBody, Pose, Shape, SkinElement, Surface,
@@ -177,7 +178,7 @@ fn path_dict<'py>(
 /// `(kind, message)` with kind "contact", "convergence", "input" or "options"; `path` holds
 /// the converged states either way (the Python wrapper raises).
 #[pyfunction]
-#[pyo3(signature = (model, elements, sides, offsets, bodies, travel, steps, tol, tol_disp, max_iter, tol_gap, skin_tol, min_step, max_states))]
+#[pyo3(signature = (model, elements, sides, offsets, bodies, travel, steps, tol, tol_disp, max_iter, tol_gap, skin_tol, min_step, max_states, thickness=None, base=None))]
 #[allow(clippy::too_many_arguments)]
 fn solve_contact<'py>(
     py: Python<'py>,
@@ -195,12 +196,15 @@ fn solve_contact<'py>(
     skin_tol: f64,
     min_step: f64,
     max_states: usize,
+    thickness: Option<PyReadonlyArray1<'py, f64>>,
+    base: Option<f64>,
 ) -> PyResult<ContactResult<'py>> {
     let model = model.get().inner.clone();
     let sides = sides.as_slice()?;
     let offsets = offsets.as_slice()?;
     let kind = |e: &Error| match e {
         Error::Contact(_) => "contact",
+        Error::SelfContact(_) => "self-contact",
         Error::Convergence(_) => "convergence",
         Error::InvalidOption(_) => "options",
         _ => "input",
@@ -270,7 +274,16 @@ fn solve_contact<'py>(
         min_step,
         max_states,
     };
-    let problem = match ContactProblem::new(&model, surface.clone(), moving) {
+    let thickness: Option<Vec<f64>> = match thickness {
+        Some(t) => Some(t.as_slice()?.to_vec()),
+        None => None,
+    };
+    let problem =
+        ContactProblem::new(&model, surface.clone(), moving).and_then(|p| match &thickness {
+            Some(t) => p.with_self_contact_check(t, base),
+            None => Ok(p),
+        });
+    let problem = match problem {
         Ok(p) => p,
         Err(e) => return Ok((PyDict::new(py), Some((kind(&e).into(), e.to_string())))),
     };
@@ -284,7 +297,55 @@ fn solve_contact<'py>(
     }
 }
 
+/// The first state of `states` (k, n, 3) in self-contact: None, or (state index, kind
+/// "members" | "below-base", element a, element b, node, distance [m], allowed [m]) with -1
+/// for the fields that do not apply (for "below-base", distance is the depth).
+#[pyfunction]
+#[pyo3(signature = (model, states, thickness, base=None))]
+#[allow(clippy::type_complexity)]
+fn self_contact(
+    model: &Bound<'_, PyModel>,
+    states: numpy::PyReadonlyArray3<'_, f64>,
+    thickness: PyReadonlyArray1<'_, f64>,
+    base: Option<f64>,
+) -> PyResult<Option<(usize, &'static str, i64, i64, i64, f64, f64)>> {
+    let model = &model.get().inner;
+    let th = thickness.as_slice()?;
+    let st = states.as_array();
+    let n = model.n_nodes();
+    if th.len() != model.n_elements() || st.shape()[1] != n || st.shape()[2] != 3 {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "self_contact: thickness needs {} values and states shape (k, {n}, 3), got {} and {:?}",
+            model.n_elements(),
+            th.len(),
+            st.shape()
+        )));
+    }
+    let check = SelfContactCheck::new(model, th, base);
+    for (k, s) in st.outer_iter().enumerate() {
+        let flat: Vec<f64> = s.iter().copied().collect();
+        match check.check(model, &flat) {
+            None => {}
+            Some(SelfContact::Members {
+                a,
+                b,
+                distance,
+                allowed,
+            }) => {
+                return Ok(Some((
+                    k, "members", a as i64, b as i64, -1, distance, allowed,
+                )))
+            }
+            Some(SelfContact::BelowBase { node, depth }) => {
+                return Ok(Some((k, "below-base", -1, -1, node as i64, depth, 0.0)))
+            }
+        }
+    }
+    Ok(None)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_contact, m)?)?;
+    m.add_function(wrap_pyfunction!(self_contact, m)?)?;
     Ok(())
 }

@@ -50,6 +50,7 @@ pub(crate) fn to_py_err(
             }
             Error::Unobservable(_) => errors.getattr("ObservabilityError")?.call1((msg,))?,
             Error::Contact(_) => errors.getattr("ContactError")?.call1((msg,))?,
+            Error::SelfContact(_) => errors.getattr("ContactError")?.call1((msg,))?,
         };
         Ok(PyErr::from_value(obj))
     };

@@ -39,6 +39,7 @@ fn in_frame(k: usize, e: Error) -> Error {
         Error::Convergence(m) => Error::Convergence(p(m)),
         Error::Unobservable(m) => Error::Unobservable(p(m)),
         Error::Contact(m) => Error::Contact(p(m)),
+        Error::SelfContact(m) => Error::SelfContact(p(m)),
         Error::Mechanism { node, dof, detail } => Error::Mechanism {
             node,
             dof,

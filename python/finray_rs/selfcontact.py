@@ -1,0 +1,86 @@
+"""Self-contact: members of a finger that touch each other, or nodes that pass below its base.
+
+Member-to-member contact is not a constraint of the solvers yet, so a state in which two
+members touch (their deformed chords closer than the sum of their half thicknesses) or a free
+node lies below the base plane (y = 0 for a finger) is not physical: the paths that reach one
+stop there and raise :class:`SelfContactError`, whose ``solution`` keeps the states before it.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from . import _core
+from .errors import FinrayError
+from .model import Model
+
+__all__ = ["SelfContact", "SelfContactError", "first_self_contact", "member_thickness"]
+
+
+class SelfContact(NamedTuple):
+    """The first self-contact of a path: the index of its state, ``kind`` ("members" or
+    "below-base"), the two elements that touch (or -1), the node below the base (or -1), and
+    the chord distance [m] with the distance allowed (for "below-base": the depth [m], 0)."""
+
+    state: int
+    kind: str
+    elements: tuple[int, int]
+    node: int
+    distance: float
+    allowed: float
+
+    def describe(self) -> str:
+        if self.kind == "members":
+            a, b = self.elements
+            return (f"elements {a} and {b} touch ({1e3 * self.distance:.3f} mm apart, "
+                    f"{1e3 * self.allowed:.3f} mm of skin between their centerlines)")
+        return f"node {self.node} lies {1e3 * self.distance:.3f} mm below the base plane"
+
+
+class SelfContactError(FinrayError):
+    """A path reached a self-contact (see the module). Attributes: ``solution`` (the path up
+    to the last state before it) and ``contact`` (:class:`SelfContact`, where the check ran in
+    Python; None where the solver's own check stopped the path: the message names the
+    members)."""
+
+    def __init__(self, message: str, contact: SelfContact, solution=None):
+        super().__init__(message)
+        self.contact = contact
+        self.solution = solution
+
+
+def _model(model_or_finger) -> Model:
+    model = model_or_finger if isinstance(model_or_finger, Model) else getattr(model_or_finger, "model", None)
+    if not isinstance(model, Model):
+        raise TypeError(f"expected a Model, FinRay or JointFinRay, got {type(model_or_finger).__name__}")
+    return model
+
+
+def member_thickness(model_or_finger) -> np.ndarray:
+    """(m,) in-plane thickness h = √(12 I / A) of each element [m] (exact for rectangular
+    members)."""
+    d = _model(model_or_finger).description()
+    return np.sqrt(12.0 * np.asarray(d["I"], float) / np.asarray(d["A"], float))
+
+
+def first_self_contact(model_or_finger, states, *, thickness=None, base: float | None = None) -> SelfContact | None:
+    """The first of ``states`` (k, n, 3) in self-contact, or None.
+
+    ``thickness`` (m,) [m] defaults to :func:`member_thickness`; ``base`` is the y [m] of the
+    base plane below which no free node may go (default: 0 for a finger, none for a Model).
+    """
+    model = _model(model_or_finger)
+    if thickness is None:
+        thickness = member_thickness(model)
+    if base is None and model_or_finger is not model:
+        base = 0.0
+    states = np.ascontiguousarray(states, dtype=float)
+    if states.ndim == 2:
+        states = states[None]
+    hit = _core.self_contact(model._core, states, np.ascontiguousarray(thickness, dtype=float), base)
+    if hit is None:
+        return None
+    k, kind, a, b, node, dist, allowed = hit
+    return SelfContact(int(k), kind, (int(a), int(b)), int(node), float(dist), float(allowed))
