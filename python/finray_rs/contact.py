@@ -356,6 +356,7 @@ def solve_contact(
     skin_tol: float | None = None,
     min_step: float = 1e-6,
     max_states: int = 100_000,
+    max_jump: float = 20.0,
 ) -> ContactSolution:
     """Move ``bodies`` by ``travel`` [m] along their motions against the finger (or Model).
 
@@ -379,6 +380,9 @@ def solve_contact(
             of the skin's thickness.
         min_step: smallest sub-step, as a fraction of one step.
         max_states: bound on the stored states.
+        max_jump: largest node displacement per unit travel in one step; a step that moves
+            a node farther (Newton carried the skin across the body, or the finger snapped)
+            is cut, and at the smallest step the solve raises ConvergenceError.
 
     Returns:
         :class:`ContactSolution`.
@@ -413,7 +417,7 @@ def solve_contact(
         model._core, [int(e) for e in els], side, offset, [b._tuple() for b in bodies],
         float(travel), int(steps), float(tol), float(tol_disp), int(max_iter), float(tol_gap),
         0.0 if skin_tol is None else float(skin_tol), float(min_step), int(max_states),
-        member_thickness(model), None if model_or_finger is model else 0.0,
+        member_thickness(model), None if model_or_finger is model else 0.0, float(max_jump),
     )
     sol = ContactSolution(d, len(bodies)) if "travel" in d else None
     if err is None:

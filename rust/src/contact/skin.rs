@@ -209,6 +209,16 @@ impl SkinKinematics {
         compose(&self.point(&v), body, pose)
     }
 
+    /// Gap and its derivatives with respect to the six dofs at a fixed ξ (a material point).
+    pub fn gap_at(&self, p: &[f64; 6], xi: f64, body: &Body, pose: &Pose) -> D2<6> {
+        let mut v = [D2::<6>::constant(0.0); 7];
+        for i in 0..6 {
+            v[i] = D2::variable(p[i], i);
+        }
+        v[6] = D2::constant(xi);
+        compose(&self.point(&v), body, pose)
+    }
+
     /// Gap and its first two ξ-derivatives at fixed dofs (cheap: one variable).
     pub fn gap_along(&self, p: &[f64; 6], xi: f64, body: &Body, pose: &Pose) -> D2<1> {
         let mut v = [D2::<1>::constant(0.0); 7];

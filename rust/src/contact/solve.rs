@@ -80,6 +80,10 @@ pub struct ContactControl {
     pub min_step: f64,
     /// most converged states stored (a bound on the work)
     pub max_states: usize,
+    /// largest node displacement per unit of travel in one step: a step that moves a node
+    /// farther is a jump (Newton carried the skin across a body, or the path snapped) and is
+    /// cut; at the smallest step the solve stops
+    pub max_jump: f64,
 }
 
 impl Default for ContactControl {
@@ -92,6 +96,7 @@ impl Default for ContactControl {
             skin_tol: 0.0,
             min_step: 1e-6,
             max_states: 100_000,
+            max_jump: 20.0,
         }
     }
 }
@@ -123,6 +128,9 @@ impl ContactControl {
         }
         if !(self.min_step > 0.0 && self.min_step <= 1.0) {
             return bad(format!("min_step must be in (0, 1], got {}", self.min_step));
+        }
+        if !(self.max_jump > 0.0) {
+            return bad(format!("max_jump must be > 0, got {}", self.max_jump));
         }
         if self.max_states < 2 {
             return bad("max_states must be at least 2".into());
@@ -289,6 +297,8 @@ enum StepFailure {
     Penetration,
     /// the converged state has members touching each other
     SelfContact(SelfContact),
+    /// the step moved a node this many times the travel
+    Jumped(f64),
 }
 
 impl std::fmt::Display for StepFailure {
@@ -308,6 +318,11 @@ impl std::fmt::Display for StepFailure {
             Self::SelfContact(SelfContact::BelowBase { node, depth }) => write!(
                 f,
                 "node {node} lies {depth:.4e} m below the base plane"
+            ),
+            Self::Jumped(r) => write!(
+                f,
+                "a node moved {r:.3e} times the travel in one step (max_jump): the path jumps \
+                 there (the skin carried across a body, or a snap of the finger)"
             ),
             Self::Penetration => write!(
                 f,
@@ -417,10 +432,23 @@ impl<'m> ContactProblem<'m> {
     fn candidates(&self, state: &[f64], t: f64, lam: &Multipliers) -> Candidates {
         let mut list = Vec::new();
         let mut min_gaps = vec![f64::INFINITY; self.bodies.len()];
+        let els = self.model.elements();
         let mut push = |body: usize, site: Site, k: usize, xi: f64| {
             let mb = &self.bodies[body];
+            let pose = mb.pose(t);
             let p = self.element_dofs(k, state);
-            let d = self.kins[k].gap(&p, xi, &mb.body, &mb.pose(t));
+            let kin = &self.kins[k];
+            // a point farther from the body than its element's length, carrying no force, is
+            // no candidate for this iteration (its gap is still counted)
+            let far = 2.0 * els[self.surface.elements[k].element].geometry.l0 + kin.offset;
+            if lam.get(body, site) == 0.0 {
+                let g = kin.gap_along(&p, xi, &mb.body, &pose).v;
+                if g > far {
+                    min_gaps[body] = min_gaps[body].min(g);
+                    return;
+                }
+            }
+            let d = kin.gap_at(&p, xi, &mb.body, &pose);
             let mut grad = [0.0; 6];
             let mut hess = [[0.0; 6]; 6];
             for i in 0..6 {
@@ -500,6 +528,7 @@ impl<'m> ContactProblem<'m> {
         let nf = model.n_free();
         let mut prev_active: Option<Vec<(usize, Site)>> = None;
         let mut changes = 0usize;
+        let mut last_force_tol = 0.0;
         let mut fc = vec![0.0; model.n_dofs()];
         let mut r = vec![0.0; nf];
         let mut a = vec![0.0; nf];
@@ -511,11 +540,23 @@ impl<'m> ContactProblem<'m> {
                 list: cands,
                 min_gaps,
             } = self.candidates(state, t, lam);
-            // active set: λ − r g > 0 (λ of a new candidate is 0); the others carry no force
+            // Active set: λ − r g > 0 (λ of a new candidate is 0); the others carry no force.
+            // After a few changes the set switches to hysteresis within the tolerances: an
+            // active point stays while λ ≥ −force_tol, a new one enters once g < −gap_tol;
+            // where a point's gap and force both vanish to round-off (the edge of a region)
+            // the plain rule flips it in and out between iterates without end.
+            let hysteresis = changes >= 6;
             let mut active: Vec<usize> = Vec::new();
             for (i, c) in cands.iter().enumerate() {
                 let l = lam.get(c.body, c.site);
-                if l - self.r * c.gap > 0.0 {
+                let enters = if !hysteresis {
+                    l - self.r * c.gap > 0.0
+                } else if l != 0.0 {
+                    l + last_force_tol - self.r * c.gap > 0.0
+                } else {
+                    c.gap < -gap_tol
+                };
+                if enters {
                     let reach: f64 = (0..6)
                         .filter(|&q| c.free[q] != NOT_FREE)
                         .map(|q| c.grad[q].abs())
@@ -684,6 +725,7 @@ impl<'m> ContactProblem<'m> {
             // lying flat on a table beyond its contact edge) either set is exact, and the
             // active set may flip between iterates without any change of the state
             let force_tol = opts.tol * scale;
+            last_force_tol = force_tol;
             let forces_ok = active
                 .iter()
                 .all(|&i| lam.get(cands[i].body, cands[i].site) >= -force_tol);
@@ -900,12 +942,20 @@ impl<'m> ContactProblem<'m> {
             let saved = lam.clone();
             let mut outcome = self.settle(&mut ws, &mut trial, &mut lam, t_new, ctl);
             if outcome.is_ok() {
+                let moved = (0..model.n_nodes())
+                    .map(|n| {
+                        (trial[3 * n] - state[3 * n]).hypot(trial[3 * n + 1] - state[3 * n + 1])
+                    })
+                    .fold(0.0, f64::max);
+                let ratio = moved / (t_new - t);
                 if let Some(hit) = self
                     .self_check
                     .as_ref()
                     .and_then(|c| c.check(model, &trial))
                 {
                     outcome = Err(StepFailure::SelfContact(hit));
+                } else if ratio > ctl.max_jump {
+                    outcome = Err(StepFailure::Jumped(ratio));
                 }
             }
             match outcome {

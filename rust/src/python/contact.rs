@@ -178,7 +178,7 @@ fn path_dict<'py>(
 /// `(kind, message)` with kind "contact", "convergence", "input" or "options"; `path` holds
 /// the converged states either way (the Python wrapper raises).
 #[pyfunction]
-#[pyo3(signature = (model, elements, sides, offsets, bodies, travel, steps, tol, tol_disp, max_iter, tol_gap, skin_tol, min_step, max_states, thickness=None, base=None))]
+#[pyo3(signature = (model, elements, sides, offsets, bodies, travel, steps, tol, tol_disp, max_iter, tol_gap, skin_tol, min_step, max_states, thickness=None, base=None, max_jump=20.0))]
 #[allow(clippy::too_many_arguments)]
 fn solve_contact<'py>(
     py: Python<'py>,
@@ -198,6 +198,7 @@ fn solve_contact<'py>(
     max_states: usize,
     thickness: Option<PyReadonlyArray1<'py, f64>>,
     base: Option<f64>,
+    max_jump: f64,
 ) -> PyResult<ContactResult<'py>> {
     let model = model.get().inner.clone();
     let sides = sides.as_slice()?;
@@ -273,6 +274,7 @@ fn solve_contact<'py>(
         skin_tol,
         min_step,
         max_states,
+        max_jump,
     };
     let thickness: Option<Vec<f64>> = match thickness {
         Some(t) => Some(t.as_slice()?.to_vec()),
