@@ -8,10 +8,12 @@ nav:
   - Scenes and conventions: scenes.md
   - API reference: api.md
   - Design: design.md
+  - Contact: contact.md
   - Validation: validation.md
   - Benchmarks: benchmarks/bench.md
 not_in_nav: |
   benchmarks/profile.md
+  benchmarks/contact.md
 plugins:
   - search
   - mkdocstrings:

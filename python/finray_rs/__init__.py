@@ -6,6 +6,7 @@ then ``solve`` it under loads to get the large-deformation equilibrium path as n
 
 from ._version import __version__
 from .errors import (
+    ContactError,
     ConvergenceError,
     FinrayError,
     GeometryError,
@@ -24,6 +25,8 @@ from .plot_frame import plot
 from .sensing import ForceEstimator, solve_prescribed
 from .cli import main
 from .stability import CriticalPoint, MaxAllowableForce
+from . import contact
+from .selfcontact import SelfContactError
 
 __all__ = [
     "__version__",
@@ -46,6 +49,9 @@ __all__ = [
     "MechanismError",
     "ConvergenceError",
     "ObservabilityError",
+    "ContactError",
+    "SelfContactError",
+    "contact",
     "ForceEstimator",
     "solve_prescribed",
     "main",

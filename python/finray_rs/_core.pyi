@@ -17,8 +17,7 @@ __all__ = [
     "profile_iteration",
     "__version__",
     "ForceEstimator",
-    "solve_prescribed",
-]
+    "solve_prescribed", "solve_contact", "self_contact"]
 
 __version__: str
 
@@ -191,3 +190,22 @@ def profile_iteration(
     """Median and minimum times [s] of one element sweep, one numeric refactorization, one
     triangular solve and one residual at a state ("sweep", "refactor", "trisolve",
     "residual", each also "_min"; "regular": the tangent factorized) for benchmarks."""
+
+def solve_contact(
+    model: Model, elements: list[int], sides: NDArray[np.float64], offsets: NDArray[np.float64],
+    bodies: list[tuple[str, list[float], NDArray[np.float64], list[float], list[float], float]],
+    travel: float, steps: int, tol: float, tol_disp: float, max_iter: int, tol_gap: float,
+    skin_tol: float, min_step: float, max_states: int,
+    thickness: NDArray[np.float64] | None = None, base: float | None = None,
+    max_jump: float = 20.0,
+) -> tuple[dict[str, Any], tuple[str, str] | None]:
+    """Frictionless contact solve (rust/src/contact): the path dict and, for a failed solve,
+    (kind, message) with kind "contact", "self-contact", "convergence", "input" or
+    "options"; see finray_rs.contact.solve_contact."""
+
+def self_contact(
+    model: Model, states: NDArray[np.float64], thickness: NDArray[np.float64],
+    base: float | None = None,
+) -> tuple[int, str, int, int, int, float, float] | None:
+    """The first of states (k, n, 3) in self-contact: (state, kind, element a, element b,
+    node, distance [m], allowed [m]), or None."""

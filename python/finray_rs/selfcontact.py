@@ -45,7 +45,7 @@ class SelfContactError(FinrayError):
     Python; None where the solver's own check stopped the path: the message names the
     members)."""
 
-    def __init__(self, message: str, contact: SelfContact, solution=None):
+    def __init__(self, message: str, contact: SelfContact | None, solution=None):
         super().__init__(message)
         self.contact = contact
         self.solution = solution
