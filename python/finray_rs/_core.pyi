@@ -17,7 +17,10 @@ __all__ = [
     "profile_iteration",
     "__version__",
     "ForceEstimator",
-    "solve_prescribed", "solve_contact", "self_contact"]
+    "solve_prescribed",
+    "solve_contact",
+    "self_contact",
+]
 
 __version__: str
 

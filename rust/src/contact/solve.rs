@@ -279,6 +279,9 @@ pub struct ContactProblem<'m> {
     self_check: Option<SelfContactCheck>,
 }
 
+/// Largest Newton correction applied in one iteration (translations / model size, rad).
+const MAX_CORRECTION: f64 = 0.02;
+
 /// Why one Newton solve at a fixed pose failed.
 #[derive(Clone, Debug)]
 enum StepFailure {
@@ -761,14 +764,22 @@ impl<'m> ContactProblem<'m> {
             if it == opts.max_iter {
                 return Err(StepFailure::Iterations(rel));
             }
+            // A correction larger than MAX_CORRECTION (translations / model size, rad) is
+            // scaled down: a contact point that enters or leaves can send the full Newton step
+            // far off, and the iterates then cycle between distant states.
+            let alpha = if corr > MAX_CORRECTION {
+                MAX_CORRECTION / corr
+            } else {
+                1.0
+            };
             for (fi, &g) in ws.free_dofs.iter().enumerate() {
-                state[g] += du[fi];
+                state[g] += alpha * du[fi];
             }
             model.complete_state(state);
             for (p, &i) in active.iter().enumerate() {
                 let c = &cands[i];
                 let l = lam.get(c.body, c.site);
-                lam.set(c.body, c.site, l + dlam[p]);
+                lam.set(c.body, c.site, l + alpha * dlam[p]);
             }
             prev_active = Some(keys);
         }
