@@ -7,12 +7,18 @@ then ``solve`` it under loads to get the large-deformation equilibrium path as n
 from ._core import __version__
 from .errors import (
     ConvergenceError,
+    FinRayError,
+    FinRayWarning,
     FinrayError,
     GeometryError,
     MechanismError,
     ModelError,
+    NumericalRangeError,
     ObservabilityError,
     OptionsError,
+    PoorFitError,
+    PoorFitWarning,
+    SceneError,
 )
 from .batch import solve_batch, solve_designs, solve_load_cases
 from .finray import FinRay
@@ -35,8 +41,14 @@ __all__ = [
     "solve_load_cases",
     "solve_designs",
     "SUPPORT_TYPES",
+    "FinRayError",
     "FinrayError",
+    "FinRayWarning",
     "ModelError",
+    "SceneError",
+    "NumericalRangeError",
+    "PoorFitError",
+    "PoorFitWarning",
     "GeometryError",
     "OptionsError",
     "MechanismError",

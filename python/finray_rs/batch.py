@@ -13,29 +13,24 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from . import _core
-from .errors import ModelError, OptionsError
+from ._validate import integer, real_array
+from .errors import ModelError
+from .model import load_control_options
 from .solution import Solution
 
 __all__ = ["solve_batch", "solve_load_cases", "solve_designs"]
 
 
 def _options(increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump, threads):
-    if increments is not None:
-        if isinstance(increments, bool) or int(increments) != increments or increments < 1:
-            raise OptionsError(f"increments must be an int >= 1 or None, got {increments!r}")
-        increments = int(increments)
-    if isinstance(max_iter, bool) or int(max_iter) != max_iter or max_iter < 1:
-        raise OptionsError(f"max_iter must be an int >= 1, got {max_iter!r}")
-    if threads is not None:
-        if isinstance(threads, bool) or int(threads) != threads or threads < 1:
-            raise OptionsError(f"threads must be an int >= 1 or None, got {threads!r}")
-        threads = int(threads)
-    return (increments, bool(adaptive), float(tol), float(tol_disp), int(max_iter),
-            float(min_step), float(max_jump)), threads
+    opts = load_control_options(
+        increments=increments, adaptive=adaptive, tol=tol, tol_disp=tol_disp,
+        max_iter=max_iter, min_step=min_step, max_jump=max_jump,
+    )
+    return opts, integer("threads", threads, maximum=4096, allow_none=True)
 
 
 def _loads_array(loads, n: int, k: int) -> np.ndarray:
-    arr = np.ascontiguousarray(loads, dtype=float)
+    arr = real_array(f"load case {k}", loads)
     if arr.shape != (n, 3):
         raise ModelError(f"load case {k} must have shape ({n}, 3), got {arr.shape}")
     return arr

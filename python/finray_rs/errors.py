@@ -1,36 +1,74 @@
-"""Exceptions of finray_rs. The Rust core raises these by name (see rust/src/python)."""
+"""Exceptions of finray_rs. The Rust core raises these by name (see rust/src/python).
+
+Every error the library raises on purpose derives from :class:`FinRayError` (as ``requests``
+has ``RequestException``), so ``except finray_rs.FinRayError`` catches the library's errors
+and nothing else::
+
+    FinRayError
+    ├── ModelError (also ValueError)      bad model / load data
+    │   ├── GeometryError                 an impossible generated geometry
+    │   └── SceneError                    a bad scene file field (finray_rs.scene)
+    ├── OptionsError (also ValueError)    a solver option of the wrong type or out of range
+    ├── MechanismError                    the constrained structure is singular
+    ├── ConvergenceError                  a step / fit did not converge (``.solution``)
+    ├── ObservabilityError                the observations cannot determine the unknowns
+    ├── NumericalRangeError (also ArithmeticError)  a finite input whose result overflows
+    └── PoorFitError                      a force estimate far outside the noise (chi-square)
+
+``FinrayError`` is the old spelling of :class:`FinRayError` (the same class).
+"""
 
 from __future__ import annotations
 
 __all__ = [
+    "FinRayError",
     "FinrayError",
+    "FinRayWarning",
     "ModelError",
     "GeometryError",
+    "SceneError",
     "OptionsError",
     "MechanismError",
     "ConvergenceError",
     "ObservabilityError",
+    "NumericalRangeError",
+    "PoorFitError",
+    "PoorFitWarning",
 ]
 
 
-class FinrayError(Exception):
+class FinRayError(Exception):
     """Base class of every finray_rs error."""
 
 
-class ModelError(FinrayError, ValueError):
+#: The old spelling, kept so ``except finray_rs.FinrayError`` keeps working.
+FinrayError = FinRayError
+
+
+class FinRayWarning(UserWarning):
+    """Base class of the warnings finray_rs issues."""
+
+
+class ModelError(FinRayError, ValueError):
     """Invalid model or load data: NaN/inf, zero-length element, E/A/I <= 0, an index out of
-    range, a repeated element, an array of the wrong shape. The message names the item."""
+    range, a repeated element, an array of the wrong shape, a value of the wrong type. The
+    message names the item."""
 
 
 class GeometryError(ModelError):
     """An impossible generated geometry (e.g. a Fin-Ray rib that misses the back side)."""
 
 
-class OptionsError(FinrayError, ValueError):
-    """A solver option out of range."""
+class SceneError(ModelError):
+    """A scene file is unreadable (not UTF-8, invalid TOML/JSON, nested too deep) or a field
+    is missing, of the wrong type, out of range or unknown. The message names the field."""
 
 
-class MechanismError(FinrayError):
+class OptionsError(FinRayError, ValueError):
+    """A solver option of the wrong type or out of range (the message names the option)."""
+
+
+class MechanismError(FinRayError):
     """The constrained structure is singular: part of it can move without resistance.
 
     Attributes: ``node`` (int) and ``dof`` ("u", "w" or "theta"), a degree of freedom that is
@@ -43,11 +81,13 @@ class MechanismError(FinrayError):
         self.dof = dof
 
 
-class ConvergenceError(FinrayError):
-    """A load step could not converge even after cutting it down.
+class ConvergenceError(FinRayError):
+    """A load step (or a force-estimate fit) could not converge even after cutting it down.
 
     Attribute ``solution``: a :class:`finray_rs.Solution` with every converged increment (at
-    least the initial state), so nothing computed is lost.
+    least the initial state), so nothing computed is lost. For
+    :class:`finray_rs.ForceEstimator` it holds the state the fit started from (the previous
+    estimate's equilibrium, or the undeformed state after a reset) as its one state.
     """
 
     def __init__(self, message: str, partial=None):
@@ -57,7 +97,35 @@ class ConvergenceError(FinrayError):
         self.solution = Solution._from_dict(partial) if isinstance(partial, dict) else partial
 
 
-class ObservabilityError(FinrayError):
+class ObservabilityError(FinRayError):
     """The observations cannot determine the unknown loads: fewer observed components than
     unknowns, an unknown the observed displacements do not depend on, or a rank-deficient /
     ill-conditioned least-squares problem (JᵀJ). The message names the unresolved unknowns."""
+
+
+class NumericalRangeError(FinRayError, ArithmeticError):
+    """Finite input whose result is not representable in float64 (inf/NaN): e.g. an
+    element-level evaluation at a state of magnitude 1e300. The message names the quantity
+    and the first offending item."""
+
+
+class PoorFitError(FinRayError):
+    """A force estimate whose misfit is far above the stated observation noise.
+
+    Raised by :class:`finray_rs.ForceEstimator` (with a known ``sigma``) when the chi-square
+    test of the residuals, chi2 = SSR / sigma² with 2·n_obs − n_params degrees of freedom,
+    gives a p-value below the estimator's ``min_p_value`` (default 1e-6): the model cannot
+    explain the observations at that noise level (wrong units, wrong load location, a
+    contact the model does not have, or a sigma far too small).
+
+    Attribute ``estimate``: the :class:`finray_rs.sensing.ForceEstimate` (or
+    ``ForceEstimateSequence``) that failed the test, with its ``chi2`` and ``p_value``.
+    """
+
+    def __init__(self, message: str, estimate=None):
+        super().__init__(message)
+        self.estimate = estimate
+
+
+class PoorFitWarning(FinRayWarning):
+    """Issued instead of :class:`PoorFitError` by a ForceEstimator with ``poor_fit="warn"``."""

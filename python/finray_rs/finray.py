@@ -8,6 +8,7 @@ from typing import Mapping, Union
 import numpy as np
 
 from . import _core
+from ._validate import MAX_MESH_ELEMENTS, integer, number
 from .errors import ModelError
 from .model import Model
 from .solution import Solution
@@ -23,8 +24,9 @@ def _member_params(name: str, value: MemberValue, default: float) -> dict:
         unknown = set(value) - set(_MEMBER_KEYS)
         if unknown:
             raise ModelError(f"{name}: unknown member(s) {sorted(unknown)}; use {list(_MEMBER_KEYS)}")
-        return {f"{name}_{k}": float(value.get(k, default)) for k in _MEMBER_KEYS}
-    return {f"{name}_{k}": float(value) for k in _MEMBER_KEYS}
+        return {f"{name}_{k}": number(f"{name}[{k!r}]", value.get(k, default), error=ModelError) for k in _MEMBER_KEYS}
+    v = number(name, value, error=ModelError)
+    return {f"{name}_{k}": v for k in _MEMBER_KEYS}
 
 
 class FinRay:
@@ -70,21 +72,25 @@ class FinRay:
     ):
         if width is not None and top_angle is not None:
             raise ModelError("give either width or top_angle, not both")
-        for name, v in (("n_crossbeams", n_crossbeams), ("elems_per_segment", elems_per_segment)):
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-                raise ModelError(f"{name} must be a non-negative int, got {v!r}")
+        n_crossbeams = integer("n_crossbeams", n_crossbeams, minimum=0, maximum=MAX_MESH_ELEMENTS, error=ModelError)
+        elems_per_segment = integer(
+            "elems_per_segment", elems_per_segment, minimum=0, maximum=MAX_MESH_ELEMENTS, error=ModelError
+        )
         if segment_elems is not None:
-            seg = list(segment_elems)
-            if not all(isinstance(c, (int, np.integer)) and not isinstance(c, bool) and c >= 1 for c in seg):
-                raise ModelError(f"segment_elems must be ints >= 1, got {seg!r}")
-        if connection not in ("rigid", "simple"):
+            try:
+                seg = list(segment_elems)
+            except TypeError:
+                raise ModelError(f"segment_elems must be a sequence of ints >= 1, got {segment_elems!r}") from None
+            seg = [integer(f"segment_elems[{j}]", c, maximum=MAX_MESH_ELEMENTS, error=ModelError) for j, c in enumerate(seg)]
+            segment_elems = seg
+        if not isinstance(connection, str) or connection not in ("rigid", "simple"):
             raise ModelError(f'connection must be "rigid" or "simple", got {connection!r}')
         params = {
-            "height": float(height),
-            "width": None if width is None else float(width),
-            "top_angle": None if top_angle is None else float(top_angle),
+            "height": number("height", height, error=ModelError),
+            "width": number("width", width, allow_none=True, error=ModelError),
+            "top_angle": number("top_angle", top_angle, allow_none=True, error=ModelError),
             "n_crossbeams": int(n_crossbeams),
-            "inclination": float(inclination),
+            "inclination": number("inclination", inclination, error=ModelError),
             "connection": connection,
             "elems_per_segment": int(elems_per_segment),
             "segment_elems": None if segment_elems is None else [int(c) for c in segment_elems],
@@ -149,13 +155,15 @@ class FinRay:
         Args:
             i: contact junction (1..k ribs, k + 1 = tip).
             reference_force: force [N] of load factor 1 (1.0); the result does not depend on
-                it beyond the path's step sizes.
+                it beyond the path's step sizes. Its default first step (0.1 of it) must not
+                exceed ``max_force`` (:class:`OptionsError`): a reference force far above the
+                forces of interest (1e200 N, say) is a mistake, not a request.
             max_force: give up beyond this force [N] (100).
             max_displacement: give up when |u| of the node exceeds this [m] (the height).
             continue_past: keep following the path past the first critical point up to
                 ``max_force`` / ``max_displacement`` / ``max_steps`` (the full
                 force-displacement curve, in ``.solution``) instead of stopping there.
-            initial_force_step: first force step [N] (0.1 reference_force).
+            initial_force_step: first force step [N] (0.1 reference_force), <= ``max_force``.
             max_steps: step limit (500).
             other options: as :meth:`Model.solve_arclength`.
 

@@ -24,12 +24,16 @@ import math
 
 import numpy as np
 
+from ._validate import MAX_MESH_ELEMENTS, boolean, integer, number
 from .errors import ModelError
 from .finray import FinRay
 from .model import Model
 from .solution import Solution
 
-__all__ = ["JointFinRay"]
+__all__ = ["JointFinRay", "MIN_ZONE"]
+
+#: Rigid zones shorter than this fraction of their segment are dropped (a point joint).
+MIN_ZONE = 1e-6
 
 
 def _unit(v):
@@ -43,7 +47,8 @@ class JointFinRay:
         rigid_zones: ζ, the fraction of the geometric overlap length made rigid at the rib
             junctions (0 = point joints, the plain model). Default 0.4, chosen with
             ``timoshenko=True`` by the error against the continuum reference
-            (docs/validation.md).
+            (docs/validation.md). A zone shorter than :data:`MIN_ZONE` (1e-6) of its
+            segment is dropped: the joint is a point joint there.
         tip_zone: ζ at the tip (default: ``rigid_zones``).
         modulus: "plane_stress" or "plane_strain"; nu: Poisson's ratio (plane strain, shear
             modulus G = E/(2(1+ν))).
@@ -51,7 +56,8 @@ class JointFinRay:
             rectangle), default True; False = Euler–Bernoulli (the plain model).
         With ``rigid_zones=0, timoshenko=False`` (and the plane-stress modulus) the model
         is the plain :class:`FinRay`.
-        elems_per_segment: flexible beam elements per segment (between the rigid zones).
+        elems_per_segment: flexible beam elements per segment (between the rigid zones);
+            the mesh is capped at 1e7 elements like :class:`FinRay` (:class:`ModelError`).
         rigid_factor: stiffness multiplier of a rigid zone element.
         **finray: FinRay parameters (height, width | top_angle, n_crossbeams, inclination,
             connection, E, b, h), scalars or member dicts as for FinRay.
@@ -74,18 +80,24 @@ class JointFinRay:
         rigid_factor: float = 1e3,
         **finray,
     ):
-        if not (math.isfinite(rigid_zones) and rigid_zones >= 0):
-            raise ModelError(f"rigid_zones must be finite and >= 0, got {rigid_zones!r}")
-        tip_zone = rigid_zones if tip_zone is None else float(tip_zone)
-        if not (math.isfinite(tip_zone) and tip_zone >= 0):
-            raise ModelError(f"tip_zone must be finite and >= 0, got {tip_zone!r}")
-        if modulus not in ("plane_stress", "plane_strain"):
+        rigid_zones = number("rigid_zones", rigid_zones, nonnegative=True, error=ModelError)
+        tip_zone = rigid_zones if tip_zone is None else number("tip_zone", tip_zone, nonnegative=True, error=ModelError)
+        if not isinstance(modulus, str) or modulus not in ("plane_stress", "plane_strain"):
             raise ModelError(f'modulus must be "plane_stress" or "plane_strain", got {modulus!r}')
-        if not (math.isfinite(nu) and -1 < nu < 0.5):
+        nu = number("nu", nu, error=ModelError)
+        if not -1 < nu < 0.5:
             raise ModelError(f"nu must be in (-1, 0.5), got {nu!r}")
-        if isinstance(elems_per_segment, bool) or not isinstance(elems_per_segment, int) or elems_per_segment < 1:
-            raise ModelError(f"elems_per_segment must be an int >= 1, got {elems_per_segment!r}")
+        timoshenko = boolean("timoshenko", timoshenko, error=ModelError)
+        shear_factor = number("shear_factor", shear_factor, positive=True, error=ModelError)
+        rigid_factor = number("rigid_factor", rigid_factor, positive=True, error=ModelError)
+        elems_per_segment = integer("elems_per_segment", elems_per_segment, maximum=MAX_MESH_ELEMENTS, error=ModelError)
         f = FinRay(**finray, elems_per_segment=1)
+        n_segments = 3 * f.n_crossbeams + 2
+        if n_segments * (elems_per_segment + 2) > MAX_MESH_ELEMENTS:
+            raise ModelError(
+                f"elems_per_segment = {elems_per_segment} with n_crossbeams = {f.n_crossbeams} gives "
+                f"more than {MAX_MESH_ELEMENTS} elements (as FinRay, the mesh size is capped)"
+            )
         self.finger = f
         k = f.n_crossbeams
         X = f.nodes
@@ -122,7 +134,11 @@ class JointFinRay:
                         sin_g = abs(d[0] * d2[1] - d[1] * d2[0])
                         a_len = max(a_len, h[segs[s2][2]] / (2.0 * sin_g))
                 factor = tip_zone if node == int(f.tip) else rigid_zones
-                zones[(s, 0 if segs[s][0] == node else 1)] = factor * a_len
+                zone = factor * a_len
+                # A zone shorter than MIN_ZONE of its segment is a point joint (its effect is
+                # below that relative size; as an element it would be degenerate).
+                seg_len = float(np.linalg.norm(X[segs[s][1]] - X[segs[s][0]]))
+                zones[(s, 0 if segs[s][0] == node else 1)] = zone if zone >= MIN_ZONE * seg_len else 0.0
         # build the mesh
         nodes = [p for p in X]
         elements, eE, eA, eI, eGA = [], [], [], [], []

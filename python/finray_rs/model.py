@@ -7,6 +7,7 @@ from typing import Mapping, Sequence, Union
 import numpy as np
 
 from . import _core
+from ._validate import boolean, finite_result, index_array, integer, number, real_array
 from .errors import ModelError
 from .solution import Solution
 
@@ -26,7 +27,7 @@ SupportSpec = Union[str, Sequence[bool]]
 
 
 def _per_element(name: str, value, m: int) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    arr = real_array(name, value)
     if arr.ndim == 0:
         return np.full(m, float(arr))
     if arr.shape != (m,):
@@ -55,13 +56,33 @@ def _support_mask(supports, n: int) -> np.ndarray:
                 )
             mask[node] = SUPPORT_TYPES[spec]
         else:
-            dofs = tuple(spec)
+            try:
+                dofs = tuple(spec)
+            except TypeError:
+                raise ModelError(
+                    f"support at node {node} must be a name or 3 bools (u, w, theta), got {spec!r}"
+                ) from None
             if len(dofs) != 3 or not all(isinstance(d, (bool, np.bool_)) for d in dofs):
                 raise ModelError(
                     f"support at node {node} must be a name or 3 bools (u, w, theta), got {spec!r}"
                 )
             mask[node] = dofs
     return mask
+
+
+def load_control_options(*, increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump) -> tuple:
+    """The load-control options of :meth:`Model.solve` checked for type (ranges are checked
+    in Rust), as the positional tuple the core's solve bindings take after the loads:
+    (increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump)."""
+    return (
+        integer("increments", increments, allow_none=True),
+        boolean("adaptive", adaptive),
+        number("tol", tol, positive=True),
+        number("tol_disp", tol_disp, positive=True),
+        integer("max_iter", max_iter),
+        number("min_step", min_step, positive=True),
+        number("max_jump", max_jump, positive=True, allow_inf=True),
+    )
 
 
 class Model:
@@ -90,16 +111,12 @@ class Model:
     """
 
     def __init__(self, nodes, elements, *, E, A, I, supports, releases=None, shear=None):
-        nodes = np.ascontiguousarray(nodes, dtype=float)
+        nodes = real_array("nodes", nodes)
         if nodes.ndim != 2 or nodes.shape[1] != 2:
             raise ModelError(f"nodes must have shape (n, 2), got {nodes.shape}")
-        elements_arr = np.asarray(elements)
+        elements_arr = index_array("elements", elements, len(nodes))
         if elements_arr.ndim != 2 or elements_arr.shape[1] != 2:
             raise ModelError(f"elements must have shape (m, 2), got {elements_arr.shape}")
-        if elements_arr.size and not np.issubdtype(elements_arr.dtype, np.integer):
-            if not np.all(np.mod(elements_arr, 1) == 0):
-                raise ModelError("elements must hold integer node indices")
-        elements_arr = np.ascontiguousarray(elements_arr, dtype=np.int64)
         n, m = len(nodes), len(elements_arr)
         if releases is None:
             rel = np.zeros((m, 2), dtype=bool)
@@ -206,36 +223,21 @@ class Model:
             MechanismError: the undeformed structure is singular.
             ModelError, OptionsError: bad loads or options.
         """
-        n, m = self.n_nodes, self.n_elements
-        loads_arr = np.zeros((n, 3)) if loads is None else np.ascontiguousarray(loads, dtype=float)
-        if loads_arr.shape != (n, 3):
-            raise ModelError(f"loads must have shape ({n}, 3), got {loads_arr.shape}")
-        dist = np.zeros((0, 2)) if distributed is None else np.ascontiguousarray(distributed, dtype=float)
-        if distributed is not None and dist.shape != (m, 2):
-            raise ModelError(f"distributed must have shape ({m}, 2), got {dist.shape}")
-        if increments is not None:
-            if isinstance(increments, bool) or int(increments) != increments or increments < 1:
-                from .errors import OptionsError
-
-                raise OptionsError(f"increments must be an int >= 1 or None, got {increments!r}")
-            increments = int(increments)
-        if int(max_iter) != max_iter or max_iter < 1:
-            from .errors import OptionsError
-
-            raise OptionsError(f"max_iter must be an int >= 1, got {max_iter!r}")
-        d = self._core.solve_load(
-            loads_arr, dist, increments, bool(adaptive), float(tol), float(tol_disp),
-            int(max_iter), float(min_step), float(max_jump),
+        loads_arr, dist = self._load_arrays(loads, distributed)
+        opts = load_control_options(
+            increments=increments, adaptive=adaptive, tol=tol, tol_disp=tol_disp,
+            max_iter=max_iter, min_step=min_step, max_jump=max_jump,
         )
+        d = self._core.solve_load(loads_arr, dist, *opts)
         return Solution._from_dict(d, converged=True)
 
     def _load_arrays(self, loads, distributed):
         """Validated (n, 3) nodal loads and (m, 2) or (0, 2) distributed loads."""
         n, m = self.n_nodes, self.n_elements
-        loads_arr = np.zeros((n, 3)) if loads is None else np.ascontiguousarray(loads, dtype=float)
+        loads_arr = np.zeros((n, 3)) if loads is None else real_array("loads", loads)
         if loads_arr.shape != (n, 3):
             raise ModelError(f"loads must have shape ({n}, 3), got {loads_arr.shape}")
-        dist = np.zeros((0, 2)) if distributed is None else np.ascontiguousarray(distributed, dtype=float)
+        dist = np.zeros((0, 2)) if distributed is None else real_array("distributed", distributed)
         if distributed is not None and dist.shape != (m, 2):
             raise ModelError(f"distributed must have shape ({m}, 2), got {dist.shape}")
         return loads_arr, dist
@@ -398,29 +400,32 @@ class Model:
         return solve_prescribed(self, prescribed, loads, **options)
 
     # -- element-level access (tests, post-processing) ----------------------------------
+    # Each raises ModelError for a state of the wrong shape or with NaN/inf, and
+    # NumericalRangeError when a finite state is so large (|u| ~ 1e300) that the result
+    # overflows float64: never an inf/NaN array.
     def _state(self, state) -> np.ndarray:
-        s = np.ascontiguousarray(state, dtype=float)
+        s = real_array("state", state)
         if s.shape != (self.n_nodes, 3):
             raise ModelError(f"state must have shape ({self.n_nodes}, 3), got {s.shape}")
         return s
 
     def internal_force(self, state) -> np.ndarray:
         """(n, 3) global internal force (eq. 16) at a state (n, 3) of (u, w, theta)."""
-        return self._core.internal_force(self._state(state))
+        return finite_result("internal_force", self._core.internal_force(self._state(state)))
 
     def tangent_dense(self, state) -> np.ndarray:
         """(3n, 3n) unconstrained tangent stiffness (eq. 20) at a state, as a dense array.
 
         For tests and small models only: the solvers never form a dense matrix."""
-        return self._core.tangent_dense(self._state(state))
+        return finite_result("tangent_dense", self._core.tangent_dense(self._state(state)))
 
     def element_energy(self, state) -> np.ndarray:
         """(m,) strain energy [J] of each element at a state."""
-        return self._core.element_energy(self._state(state))
+        return finite_result("element_energy", self._core.element_energy(self._state(state)))
 
     def local_forces(self, state) -> np.ndarray:
         """(m, 3) local forces (N [N], M1 [N m], M2 [N m]) of each element at a state."""
-        return self._core.local_forces(self._state(state))
+        return finite_result("local_forces", self._core.local_forces(self._state(state)))
 
     def __repr__(self) -> str:
         return f"Model(n_nodes={self.n_nodes}, n_elements={self.n_elements}, n_free_dofs={self.n_free_dofs})"

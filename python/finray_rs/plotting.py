@@ -17,6 +17,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from .errors import ModelError
 from .tables import finger_description, force_label
 
 __all__ = ["plot_deformed", "plot_study", "describe_finger"]
@@ -76,7 +77,7 @@ def _normalize(solutions, forces):
     if forces is not None:
         forces = [float(f) for f in forces]
         if len(forces) != len(sols):
-            raise ValueError(f"{len(forces)} forces given for {len(sols)} solutions")
+            raise ModelError(f"{len(forces)} forces given for {len(sols)} solutions")
     return sols, forces
 
 
@@ -258,7 +259,7 @@ def plot_study(
 
     nodes_i = sorted(results)
     if not nodes_i:
-        raise ValueError("results is empty: nothing to plot")
+        raise ModelError("results is empty: nothing to plot")
     forces = sorted({float(f) for cells in results.values() for f in cells})
     colors = _force_colors(len(forces))
     color_of = dict(zip(forces, colors))

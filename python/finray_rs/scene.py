@@ -44,14 +44,11 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ModelError
+from ._validate import MAX_COUNT
+from .errors import SceneError
 from .finray import FinRay
 
 __all__ = ["SceneError", "Scene", "FingerSpec", "LoadCase", "load_scene", "parse_scene", "solve_scene"]
-
-
-class SceneError(ModelError):
-    """A scene file field is missing, of the wrong type, out of range or unknown."""
 
 
 _FINGER_KEYS = {
@@ -112,7 +109,10 @@ def _check_keys(table: Any, allowed: set, where: str) -> dict:
 def _number(value: Any, where: str, *, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         _fail(where, f"expected a number, got {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:
+        _fail(where, f"must be finite, got an integer of {len(str(abs(value)))} digits")
     if not math.isfinite(v):
         _fail(where, f"must be finite, got {v}")
     if positive and v <= 0:
@@ -120,11 +120,14 @@ def _number(value: Any, where: str, *, positive: bool = False) -> float:
     return v
 
 
-def _integer(value: Any, where: str, *, minimum: int) -> int:
+def _integer(value: Any, where: str, *, minimum: int, maximum: int = MAX_COUNT) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         _fail(where, f"expected an integer, got {value!r}")
     if value < minimum:
         _fail(where, f"must be >= {minimum}, got {value}")
+    if value > maximum:
+        shown = value if value < 10**30 else f"an integer of {len(str(value))} digits"
+        _fail(where, f"must be <= {maximum}, got {shown}")
     return int(value)
 
 
@@ -232,14 +235,25 @@ def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file (``.toml`` or ``.json``)."""
     path = Path(path)
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except OSError as e:
         raise SceneError(f"{path}: cannot read ({e.strerror})") from None
+    if len(raw) > MAX_SCENE_BYTES:
+        raise SceneError(f"{path}: {len(raw)} bytes, a scene file may have at most {MAX_SCENE_BYTES}")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise SceneError(f"{path}: not UTF-8 text (byte {e.start}: {raw[e.start:e.start + 1]!r})") from None
+    depth = _nesting_depth(text)
+    if depth > MAX_SCENE_DEPTH:
+        raise SceneError(f"{path}: nested {depth} levels deep, a scene may nest at most {MAX_SCENE_DEPTH}")
     if path.suffix == ".json":
         try:
             data = json.loads(text)
         except json.JSONDecodeError as e:
             raise SceneError(f"{path}: invalid JSON at line {e.lineno}: {e.msg}") from None
+        except (ValueError, RecursionError) as e:  # e.g. an integer of more than 4300 digits
+            raise SceneError(f"{path}: invalid JSON: {e}") from None
     else:
         try:
             import tomllib
@@ -250,7 +264,44 @@ def load_scene(path: str | Path) -> Scene:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as e:
             raise SceneError(f"{path}: invalid TOML: {e}") from None
+        except (ValueError, RecursionError) as e:  # e.g. an integer of more than 4300 digits
+            raise SceneError(f"{path}: invalid TOML: {e}") from None
     return parse_scene(data, source=path.name)
+
+
+#: Largest scene file read [bytes], and deepest nesting of arrays / tables (a real scene
+#: nests 3 levels: a table of arrays of tables).
+MAX_SCENE_BYTES = 10_000_000
+MAX_SCENE_DEPTH = 32
+
+
+def _nesting_depth(text: str) -> int:
+    """Largest bracket depth ([ and { outside strings and comments, a cheap upper bound for
+    TOML and JSON alike): refuses over-deep files before a recursive parser sees them."""
+    depth = best = 0
+    quote = None
+    comment = False
+    escaped = False
+    for ch in text:
+        if comment:
+            comment = ch != "\n"
+        elif quote:
+            if escaped:
+                escaped = False
+            elif ch == "\\" and quote == '"':
+                escaped = True
+            elif ch == quote:
+                quote = None
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "#":
+            comment = True
+        elif ch in "[{":
+            depth += 1
+            best = max(best, depth)
+        elif ch in "]}":
+            depth = max(0, depth - 1)
+    return best
 
 
 def _load_array(finger: FinRay, case: LoadCase) -> np.ndarray:

@@ -14,14 +14,18 @@ Units: SI (m, N, N m). Observations are displacements from the undeformed config
 
 from __future__ import annotations
 
+import threading
+import warnings
 from dataclasses import dataclass
 from typing import Mapping, Optional, Sequence, Union
 
 import numpy as np
 
 from . import _core
-from .errors import ModelError, OptionsError
-from .model import Model
+from ._validate import boolean, index_array, integer, number, real_array
+from ._stats import chi2_sf
+from .errors import ConvergenceError, ModelError, OptionsError, PoorFitError, PoorFitWarning
+from .model import Model, load_control_options
 from .solution import Solution
 
 __all__ = [
@@ -48,16 +52,10 @@ def _model_of(obj) -> Model:
 
 
 def _node_list(name: str, nodes, n: int) -> list:
-    arr = np.atleast_1d(np.asarray(nodes))
+    arr = np.atleast_1d(index_array(name, nodes, n))
     if arr.ndim != 1 or arr.size == 0:
         raise ModelError(f"{name} must be a non-empty 1-D sequence of node indices, got shape {arr.shape}")
-    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.integer) or np.all(np.mod(arr, 1) == 0)):
-        raise ModelError(f"{name} must hold integer node indices, got {arr!r}")
-    out = [int(v) for v in arr]
-    bad = [v for v in out if not 0 <= v < n]
-    if bad:
-        raise ModelError(f"{name}: node {bad[0]} does not exist (the model has {n} nodes)")
-    return out
+    return [int(v) for v in arr]
 
 
 def _side_nodes(finger, on_side) -> np.ndarray:
@@ -76,6 +74,17 @@ def back_side_nodes(finger) -> np.ndarray:
     """(k,) int: the nodes on a FinRay's back side, from B0 (base, clamped) up to the tip."""
     W, H = finger.width, finger.height
     return _side_nodes(finger, lambda p: np.abs(p[:, 0] / W + p[:, 1] / H - 1.0) <= 1e-9)
+
+
+def _start_solution(model: Model, state: np.ndarray) -> Solution:
+    """A one-state :class:`Solution` holding ``state`` (n, 3): the start of a failed fit."""
+    n = model.n_nodes
+    return Solution(
+        load_factors=np.zeros(1), states=np.array(state, dtype=float).reshape(1, n, 3),
+        iterations=np.zeros(1, dtype=np.int64), residuals=np.zeros(1),
+        negative_eigenvalues=np.full(1, -1, dtype=np.int64), reactions=np.zeros((n, 3)),
+        nodes=model.nodes, n_iterations=0, n_factorizations=0, n_cuts=0, converged=False,
+    )
 
 
 # ---------------------------------------------------------------------------------------
@@ -122,19 +131,17 @@ def _prescribed_dofs(prescribed, n: int):
                 raise ModelError(f"prescribed node {node}: unknown dof(s) {sorted(unknown)}; use u, w, theta")
             items = [(_DOF[k], v) for k, v in spec.items()]
         else:
-            vals = list(spec)
+            try:
+                vals = list(spec)
+            except TypeError:
+                raise ModelError(f"prescribed node {node}: give (u, w) or (u, w, theta), got {spec!r}") from None
             if len(vals) not in (2, 3):
                 raise ModelError(f"prescribed node {node}: give (u, w) or (u, w, theta), got {spec!r}")
             items = list(enumerate(vals))
         for d, v in items:
             if v is None:
                 continue
-            try:
-                fv = float(v)
-            except (TypeError, ValueError):
-                raise ModelError(f"prescribed node {node}: value {v!r} is not a number") from None
-            if not np.isfinite(fv):
-                raise ModelError(f"prescribed node {node}: value {fv} is not finite")
+            fv = number(f"prescribed node {node} {('u', 'w', 'theta')[d]}", v, error=ModelError)
             rows.append((int(node), d))
             values.append(fv)
     if not rows:
@@ -185,20 +192,13 @@ def solve_prescribed(
     m = _model_of(model)
     n = m.n_nodes
     rows, values = _prescribed_dofs(prescribed, n)
-    loads_arr = np.zeros((n, 3)) if loads is None else np.ascontiguousarray(loads, dtype=float)
-    if loads_arr.shape != (n, 3):
-        raise ModelError(f"loads must have shape ({n}, 3), got {loads_arr.shape}")
-    if increments is not None:
-        if isinstance(increments, bool) or int(increments) != increments or increments < 1:
-            raise OptionsError(f"increments must be an int >= 1 or None, got {increments!r}")
-        increments = int(increments)
-    if int(max_iter) != max_iter or max_iter < 1:
-        raise OptionsError(f"max_iter must be an int >= 1, got {max_iter!r}")
-    dofs = [3 * int(nd) + int(d) for nd, d in rows]
-    d = _core.solve_prescribed(
-        m._core, dofs, [float(v) for v in values], loads_arr, increments, bool(adaptive),
-        float(tol), float(tol_disp), int(max_iter), float(min_step), float(max_jump),
+    loads_arr, _ = m._load_arrays(loads, None)
+    opts = load_control_options(
+        increments=increments, adaptive=adaptive, tol=tol, tol_disp=tol_disp,
+        max_iter=max_iter, min_step=min_step, max_jump=max_jump,
     )
+    dofs = [3 * int(nd) + int(d) for nd, d in rows]
+    d = _core.solve_prescribed(m._core, dofs, [float(v) for v in values], loads_arr, *opts)
     base = Solution._from_dict(d, converged=True)
     fields = {f: getattr(base, f) for f in base.__dataclass_fields__}
     return PrescribedSolution(**fields, prescribed=rows, values=values, forces=d["forces"])
@@ -238,6 +238,12 @@ class ForceEstimate:
         newton_iterations, factorizations: spent on this frame (all candidates).
         negative_eigenvalues: of the tangent at the estimate (0: a stable equilibrium).
         rcond: reciprocal condition number of the column-scaled JᵀJ (1 = perfectly observed).
+        chi2: SSR / sigma² with the known ``sigma`` (None when sigma was estimated or no
+            degree of freedom is left): ~``dof`` for a fit that explains the data.
+        dof: degrees of freedom of the chi-square test, 2 n_obs − np.
+        p_value: P(chi-square with ``dof`` >= chi2): the probability of a misfit at least
+            this large if the model and sigma were right (None without chi2). Below the
+            estimator's ``min_p_value`` the estimate is a poor fit (:class:`PoorFitError`).
     """
 
     params: np.ndarray
@@ -258,6 +264,9 @@ class ForceEstimate:
     factorizations: int
     negative_eigenvalues: int
     rcond: float
+    chi2: Optional[float] = None
+    dof: int = 0
+    p_value: Optional[float] = None
 
     @property
     def node(self) -> int:
@@ -283,7 +292,7 @@ class ForceEstimateSequence:
     covariances (k, np, np) or None; sigmas (k,) or None; residuals (k, n_obs, 2) [m];
     rms (k,) [m]; states (k, n, 3); iterations, newton_iterations, factorizations,
     negative_eigenvalues (k,) int; rcond (k,); times (k,) wall time of each estimate [s],
-    measured in Rust.
+    measured in Rust; chi2, p_values (k,) or None and dof (see :class:`ForceEstimate`).
     """
 
     params: np.ndarray
@@ -301,6 +310,9 @@ class ForceEstimateSequence:
     negative_eigenvalues: np.ndarray
     rcond: np.ndarray
     times: np.ndarray
+    chi2: Optional[np.ndarray] = None
+    dof: int = 0
+    p_values: Optional[np.ndarray] = None
 
 
 class ForceEstimator:
@@ -332,11 +344,19 @@ class ForceEstimator:
             promising ones are iterated to convergence.
         newton_tol: relative residual (and displacement-increment) tolerance of every forward
             equilibrium solve.
+        min_p_value: with a known ``sigma``, an estimate whose chi-square p-value (see
+            :class:`ForceEstimate`) is below this is a poor fit (default 1e-6: a misfit that
+            noise of that sigma produces once in a million frames; e.g. observations in mm
+            given as m, a wrong load node, or a sigma far too small).
+        poor_fit: what a poor fit does: "raise" (default) :class:`PoorFitError` with the
+            estimate in ``.estimate``, "warn" (a :class:`PoorFitWarning`, the estimate is
+            returned), or "ignore".
 
     The estimator keeps the last estimate as the warm start of the next call (:meth:`reset`
-    forgets it). Raises :class:`ModelError` (bad nodes, shapes, NaN), :class:`OptionsError`
-    and :class:`ObservabilityError` (fewer observed components than unknowns; unknowns the
-    observations cannot determine).
+    forgets it). It may be shared between threads: calls on one estimator run one at a time
+    (a lock; the Rust work runs with the GIL released). Raises :class:`ModelError` (bad
+    nodes, shapes, NaN), :class:`OptionsError` and :class:`ObservabilityError` (fewer
+    observed components than unknowns; unknowns the observations cannot determine).
     """
 
     def __init__(
@@ -354,23 +374,29 @@ class ForceEstimator:
         max_iter: int = 50,
         locate_iter: int = 3,
         newton_tol: float = 1e-12,
+        min_p_value: float = 1e-6,
+        poor_fit: str = "raise",
     ):
         self.model = _model_of(model)
         n = self.model.n_nodes
         self.observed_nodes = np.array(_node_list("observed_nodes", observed_nodes, n), dtype=np.int64)
         if (load_nodes is None) == (candidate_nodes is None):
             raise ModelError("give exactly one of load_nodes (known location) and candidate_nodes (unknown location)")
-        if sigma is not None:
-            sigma = float(sigma)
-            if not (np.isfinite(sigma) and sigma > 0):
-                raise OptionsError(f"sigma must be finite and > 0 [m], got {sigma}")
-        self.sigma = sigma
-        for name, v in (("max_iter", max_iter), ("locate_iter", locate_iter)):
-            if isinstance(v, bool) or int(v) != v or v < 1:
-                raise OptionsError(f"{name} must be an int >= 1, got {v!r}")
-        self.moment = bool(moment)
+        self.sigma = number("sigma [m]", sigma, positive=True, allow_none=True)
+        max_iter = integer("max_iter", max_iter)
+        locate_iter = integer("locate_iter", locate_iter)
+        tol = number("tol", tol, positive=True)
+        rcond = number("rcond", rcond, nonnegative=True)
+        newton_tol = number("newton_tol", newton_tol, positive=True)
+        self.min_p_value = number("min_p_value", min_p_value, nonnegative=True, maximum=1.0)
+        if poor_fit not in ("raise", "warn", "ignore"):
+            raise OptionsError(f'poor_fit must be "raise", "warn" or "ignore", got {poor_fit!r}')
+        self.poor_fit = poor_fit
+        self.moment = boolean("moment", moment)
+        self._lock = threading.Lock()
+        self._start = np.zeros((n, 3))  # the state the next fit starts from (its warm start)
         if direction is not None:
-            dvec = np.asarray(direction, dtype=float)
+            dvec = real_array("direction", direction)
             if dvec.shape != (2,) or not np.all(np.isfinite(dvec)) or not np.any(dvec != 0):
                 raise ModelError(f"direction must be 2 finite numbers, not both 0, got {direction!r}")
             self.direction = dvec / np.linalg.norm(dvec)
@@ -406,10 +432,62 @@ class ForceEstimator:
 
     def reset(self) -> None:
         """Forget the warm start: the next estimate starts from the undeformed state."""
-        self._core.reset()
+        with self._lock:
+            self._core.reset()
+            self._start = np.zeros_like(self._start)
+
+    def _call(self, method: str, arg) -> dict:
+        """One core call under the lock; a ConvergenceError gets the start state as its
+        ``.solution`` (the docstring promise: at least the initial state)."""
+        with self._lock:
+            start = self._start
+            try:
+                d = getattr(self._core, method)(arg)
+            except ConvergenceError as e:
+                if e.solution is None:
+                    e.solution = _start_solution(self.model, start)
+                if self.candidate_nodes is None:
+                    self._start = np.zeros_like(start)  # the core forgot the failed warm start
+                raise
+            self._start = d["state"] if "state" in d else d["states"][-1]
+            return d
+
+    def _check_fit(self, p_values, what: str, estimate) -> None:
+        """Raise or warn (``poor_fit``) when a p-value is below ``min_p_value``."""
+        if p_values is None or self.poor_fit == "ignore":
+            return
+        p = np.atleast_1d(p_values)
+        bad = np.flatnonzero(p < self.min_p_value)
+        if bad.size == 0:
+            return
+        k = int(bad[0])
+        chi2 = float(np.atleast_1d(estimate.chi2)[k])
+        dof = estimate.dof
+        frame = f"frame {k}: " if np.ndim(p_values) else ""
+        msg = (
+            f"{frame}poor fit of {what}: chi2 = {chi2:.4g} for {dof} degrees of freedom at sigma = "
+            f"{self.sigma:g} m (p = {p[k]:.3g} < min_p_value = {self.min_p_value:g}): the rms misfit is "
+            f"{np.sqrt(chi2 / max(dof, 1)):.3g} times the noise; check the units of the "
+            "observations, the load location and sigma"
+        )
+        if self.poor_fit == "raise":
+            raise PoorFitError(msg, estimate)
+        warnings.warn(msg, PoorFitWarning, stacklevel=3)
+
+    def _chi2(self, ssr):
+        """(chi2, dof, p-value) of sums of squared residuals with the known sigma, or
+        (None, dof, None) when sigma is estimated or no degree of freedom is left."""
+        dof = 2 * len(self.observed_nodes) - self.n_params
+        if self.sigma is None or dof <= 0:
+            return None, dof, None
+        chi2 = np.asarray(ssr, dtype=float) / self.sigma**2
+        p = np.vectorize(lambda c: chi2_sf(float(c), dof), otypes=[float])(chi2)
+        if chi2.ndim == 0:
+            return float(chi2), dof, float(p)
+        return chi2, dof, p
 
     def _frame(self, observed, name="observed") -> np.ndarray:
-        y = np.ascontiguousarray(observed, dtype=float)
+        y = real_array(name, observed)
         k = len(self.observed_nodes)
         if y.shape != (k, 2):
             raise ModelError(f"{name} must have shape ({k}, 2) = (u, w) [m] per observed node, got {y.shape}")
@@ -437,9 +515,12 @@ class ForceEstimator:
             ModelError: wrong shape or a non-finite value.
             ObservabilityError: the observations cannot determine the unknowns.
             ConvergenceError: the fit did not converge (e.g. the best fit lies beyond the
-                stable range of the structure).
+                stable range of the structure); ``.solution`` holds the state the fit
+                started from.
+            PoorFitError: with a known sigma, the chi-square p-value is below
+                ``min_p_value`` (``poor_fit="raise"``); ``.estimate`` holds the estimate.
         """
-        d = self._core.estimate(self._frame(observed))
+        d = self._call("estimate", self._frame(observed))
         L = len(d["params"]) // self._c
         params = d["params"].reshape(L, self._c)
         nodes = d["param_dofs"].reshape(L, self._c)[:, 0] // 3
@@ -452,14 +533,18 @@ class ForceEstimator:
             se = np.sqrt(np.diag(cov)).reshape(L, self._c)
             sig = s
         cands = self.candidate_nodes if self.candidate_nodes is not None else self.load_nodes[:1]
-        return ForceEstimate(
+        chi2, dof, p_value = self._chi2(ssr)
+        est = ForceEstimate(
             params=params, force=self._force(params), nodes=nodes, std_errors=se, covariance=cov, sigma=sig, sigma_estimated=est,
             residuals=d["residuals"], rms=float(np.sqrt(ssr / d["residuals"].size)),
             state=d["state"], jacobian=d["jacobian"], candidate_costs=d["candidate_costs"],
             candidate_nodes=np.array(cands), iterations=int(d["iterations"]),
             newton_iterations=int(d["newton_iterations"]), factorizations=int(d["factorizations"]),
             negative_eigenvalues=int(d["negative_eigenvalues"]), rcond=float(d["rcond"]),
+            chi2=chi2, dof=dof, p_value=p_value,
         )
+        self._check_fit(p_value, "the observations", est)
+        return est
 
     def estimate_sequence(self, frames) -> ForceEstimateSequence:
         """Estimate a sequence of frames in one call (all in Rust), each warm-started from the
@@ -474,11 +559,11 @@ class ForceEstimator:
         Raises:
             as :meth:`estimate`, the message naming the failing frame.
         """
-        f = np.ascontiguousarray(frames, dtype=float)
+        f = real_array("frames", frames)
         k = len(self.observed_nodes)
         if f.ndim != 3 or f.shape[1:] != (k, 2):
             raise ModelError(f"frames must have shape (n_frames, {k}, 2), got {f.shape}")
-        d = self._core.estimate_sequence(f)
+        d = self._call("estimate_sequence", f)
         nf = f.shape[0]
         L = self.n_params // self._c
         params = d["params"].reshape(nf, L, self._c)
@@ -489,13 +574,16 @@ class ForceEstimator:
         if sig is not None:
             cov = (sig**2)[:, None, None] * d["unit_covariance"]
             se = np.sqrt(np.diagonal(cov, axis1=1, axis2=2)).reshape(nf, L, self._c)
-        return ForceEstimateSequence(
+        chi2, dof, p_values = self._chi2(ssr)
+        seq = ForceEstimateSequence(
             params=params, forces=self._force(params), nodes=nodes, std_errors=se, covariances=cov, sigmas=sig,
             residuals=d["residuals"], rms=np.sqrt(ssr / (2 * k)), states=d["states"],
             iterations=d["iterations"], newton_iterations=d["newton_iterations"],
             factorizations=d["factorizations"], negative_eigenvalues=d["negative_eigenvalues"],
-            rcond=d["rcond"], times=d["times"],
+            rcond=d["rcond"], times=d["times"], chi2=chi2, dof=dof, p_values=p_values,
         )
+        self._check_fit(p_values, "the frames", seq)
+        return seq
 
     def __repr__(self) -> str:
         where = (

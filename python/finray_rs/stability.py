@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
+from ._validate import boolean, integer, number
 from .errors import ConvergenceError, ModelError, OptionsError
 from .solution import Solution
 
@@ -131,21 +132,12 @@ def _raise_with_trace(err: ConvergenceError, loads, distributed):
 
 
 def _opt_int(name, v, minimum=1, allow_none=False):
-    if v is None and allow_none:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < minimum:
-        raise OptionsError(f"{name} must be an int >= {minimum}{' or None' if allow_none else ''}, got {v!r}")
-    return int(v)
+    return integer(name, v, minimum=minimum, allow_none=allow_none)
 
 
 def _float(name, v):
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise OptionsError(f"{name} must be a number, got {v!r}") from None
-    if math.isnan(x):
-        raise OptionsError(f"{name} must not be NaN")
-    return x
+    """A number (inf allowed: some options are limits that default to inf; ranges in Rust)."""
+    return number(name, v, allow_inf=True)
 
 
 def _dof_index(model, node, dof) -> int:
@@ -205,8 +197,8 @@ def _arc_options(
         max_path_length=_float("max_path_length", max_path_length),
         watch=watch,
         max_critical=_opt_int("max_critical_points", max_critical_points, allow_none=True),
-        detect=bool(detect_critical),
-        locate=bool(locate_critical),
+        detect=boolean("detect_critical", detect_critical),
+        locate=boolean("locate_critical", locate_critical),
         bifurcation_tol=_float("bifurcation_tol", bifurcation_tol),
         target_iterations=_opt_int("target_iterations", target_iterations),
         min_arc_ratio=_float("min_arc_ratio", min_arc_ratio),
@@ -304,10 +296,11 @@ def solve_displacement(
     try:
         d = _core.solve_displacement(
             model._core, loads_arr, dist, g, _float("target", target),
-            _opt_int("increments", increments), bool(adaptive), _float("min_step", min_step),
+            _opt_int("increments", increments), boolean("adaptive", adaptive), _float("min_step", min_step),
             None if max_load_factor is None else _float("max_load_factor", max_load_factor),
             _opt_int("max_critical_points", max_critical_points, allow_none=True),
-            bool(detect_critical), bool(locate_critical), _float("bifurcation_tol", bifurcation_tol),
+            boolean("detect_critical", detect_critical), boolean("locate_critical", locate_critical),
+            _float("bifurcation_tol", bifurcation_tol),
             _float("tol", tol), _float("tol_disp", tol_disp), _opt_int("max_iter", max_iter),
         )
     except ConvergenceError as e:
@@ -328,15 +321,22 @@ def max_allowable_force(
     **options,
 ) -> MaxAllowableForce:
     """See :meth:`finray_rs.FinRay.max_allowable_force`."""
-    ref = _float("reference_force", reference_force)
-    if not ref > 0:
-        raise OptionsError(f"reference_force must be > 0, got {reference_force!r}")
-    fmax = _float("max_force", max_force)
-    if not fmax > 0:
-        raise OptionsError(f"max_force must be > 0, got {max_force!r}")
+    ref = number("reference_force", reference_force, positive=True)
+    fmax = number("max_force", max_force, positive=True)
     node = finray.node(i)
     limit = finray.height if max_displacement is None else _float("max_displacement", max_displacement)
-    step = 0.1 * ref if initial_force_step is None else _float("initial_force_step", initial_force_step)
+    if initial_force_step is None:
+        step = 0.1 * ref
+        if step > fmax:
+            raise OptionsError(
+                f"reference_force = {ref:g} N: its default first step (0.1 reference_force = "
+                f"{step:g} N) is beyond max_force = {fmax:g} N; give a reference_force of the "
+                "order of the forces of interest (<= 10 max_force), or initial_force_step"
+            )
+    else:
+        step = number("initial_force_step", initial_force_step, positive=True)
+        if step > fmax:
+            raise OptionsError(f"initial_force_step = {step:g} N must not exceed max_force = {fmax:g} N")
     sol = solve_arclength(
         finray.model,
         finray.point_load(i, ref),

@@ -350,6 +350,18 @@ fn normal_equations(j: &[f64], r: &[f64], np: usize) -> (DMatrix<f64>, DVector<f
     (a, g)
 }
 
+/// ‖J·dp‖: the change of the fitted observations a parameter step `dp` predicts [m].
+fn predicted_change(j: &[f64], dp: &DVector<f64>, np: usize) -> f64 {
+    let m = j.len() / np.max(1);
+    (0..m)
+        .map(|i| {
+            let v: f64 = (0..np).map(|c| j[i * np + c] * dp[c]).sum();
+            v * v
+        })
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// Describe unknown `k` for messages.
 fn param_name(prm: &Param) -> String {
     let dof = prm[0].0;
@@ -520,6 +532,8 @@ fn fit(
     let mut rcond;
     let mut converged = false;
     let mut stuck = false;
+    // ‖J·dp‖ of the last Gauss–Newton step [m]: how far from converged the fit stopped
+    let mut last_change = f64::NAN;
     for _ in 0..budget.min(opts.max_iter) {
         iterations += 1;
         let (a, g) = normal_equations(&j, &r, np);
@@ -541,16 +555,17 @@ fn fit(
             }
         };
         // Predicted change of the observations.
-        let mut pred2 = 0.0;
-        for i in 0..y.len() {
-            let v: f64 = (0..np).map(|c| j[i * np + c] * dp[c]).sum();
-            pred2 += v * v;
-        }
+        let pred = predicted_change(&j, &dp, np);
+        last_change = pred;
         // Converged when the step would change the fit negligibly: against the model size
         // (noise-free data) or against the misfit itself (noisy data).
-        if pred2.sqrt() <= obs_tol + 1e-6 * cost.sqrt() {
-            if reg > 0.0 {
-                // converged with the ridge: relax it
+        let negligible = |c: f64| c <= obs_tol + 1e-6 * cost.sqrt();
+        if negligible(pred) {
+            // Converged with the ridge: if the plain Gauss–Newton step is negligible too, this
+            // is a stationary point of the misfit itself and the fit is done; otherwise relax
+            // the ridge (the relaxation must not spend the budget on a fit that is not moving).
+            let plain = a.clone().cholesky().map(|ch| -ch.solve(&g));
+            if reg > 0.0 && !plain.is_some_and(|dp0| negligible(predicted_change(&j, &dp0, np))) {
                 reg = if reg < 1e-9 { 0.0 } else { reg * 0.1 };
                 continue;
             }
@@ -635,9 +650,20 @@ fn fit(
     }
     if !converged {
         return Err(Error::Convergence(format!(
-            "the force estimate did not converge in {} Gauss–Newton iterations (misfit {:.3e} m rms)",
+            "the force estimate did not converge within max_iter = {} Gauss–Newton iterations: \
+             the last step would still change the fitted displacements by {:.3e} m (converged \
+             below {:.3e} m); misfit {:.3e} m rms{}",
             opts.max_iter,
-            (cost / y.len() as f64).sqrt()
+            last_change,
+            obs_tol + 1e-6 * cost.sqrt(),
+            (cost / y.len() as f64).sqrt(),
+            if reg > 0.0 {
+                format!(
+                    " (the cold start's ridge regularisation was still {reg:.1e}: raise max_iter)"
+                )
+            } else {
+                String::new()
+            }
         )));
     }
     // Exact tangent at the estimate is in `ws`: covariance and stability.

@@ -19,7 +19,7 @@ fn load_vector(
     model: &Model,
     loads: &PyReadonlyArray2<'_, f64>,
 ) -> PyResult<Vec<f64>> {
-    let l: Vec<[f64; 3]> = rows(loads, "loads")?;
+    let l: Vec<[f64; 3]> = rows(py, loads, "loads")?;
     model
         .load_vector(&l, &[])
         .map_err(|e| to_py_err(py, &e, None, None))
@@ -153,7 +153,7 @@ fn profile_iteration<'py>(
     repeats: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let model = model.get().inner.clone();
-    let s: Vec<f64> = rows::<3, f64>(&state, "state")?.concat();
+    let s: Vec<f64> = rows::<3, f64>(py, &state, "state")?.concat();
     model
         .check_state(&s)
         .map_err(|e| to_py_err(py, &e, None, None))?;

@@ -58,16 +58,23 @@ pub(crate) fn failure_to_py(py: Python<'_>, f: &Failure, model: &Model) -> PyErr
     to_py_err(py, &f.error, Some(&f.path), Some(model))
 }
 
+/// The rows of a (k, N) array; another shape raises `ModelError` naming `what`.
 pub(crate) fn rows<const N: usize, T: Copy + numpy::Element>(
+    py: Python<'_>,
     a: &PyReadonlyArray2<'_, T>,
     what: &str,
 ) -> PyResult<Vec<[T; N]>> {
     let v = a.as_array();
     if v.ncols() != N {
-        return Err(pyo3::exceptions::PyValueError::new_err(format!(
-            "{what} must have shape (k, {N}), got {:?}",
-            v.shape()
-        )));
+        return Err(to_py_err(
+            py,
+            &Error::InvalidInput(format!(
+                "{what} must have shape (k, {N}), got {:?}",
+                v.shape()
+            )),
+            None,
+            None,
+        ));
     }
     Ok(v.rows()
         .into_iter()
@@ -156,7 +163,7 @@ fn checked_state(
     model: &Model,
     state: &PyReadonlyArray2<'_, f64>,
 ) -> PyResult<Vec<f64>> {
-    let s: Vec<f64> = rows::<3, f64>(state, "state")?.concat();
+    let s: Vec<f64> = rows::<3, f64>(py, state, "state")?.concat();
     model
         .check_state(&s)
         .map_err(|e| to_py_err(py, &e, None, None))?;
@@ -185,7 +192,7 @@ impl PyModel {
         releases: PyReadonlyArray2<'_, bool>,
         shear: Option<PyReadonlyArray1<'_, f64>>,
     ) -> PyResult<Self> {
-        let elements: Vec<[i64; 2]> = rows(&elements, "elements")?;
+        let elements: Vec<[i64; 2]> = rows(py, &elements, "elements")?;
         let mut conn = Vec::with_capacity(elements.len());
         for (k, [a, b]) in elements.into_iter().enumerate() {
             if a < 0 || b < 0 {
@@ -201,13 +208,13 @@ impl PyModel {
             conn.push([a as usize, b as usize]);
         }
         let spec = ModelSpec {
-            nodes: rows(&nodes, "nodes")?,
+            nodes: rows(py, &nodes, "nodes")?,
             elements: conn,
             e: e.as_array().to_vec(),
             area: area.as_array().to_vec(),
             inertia: inertia.as_array().to_vec(),
-            fixed: rows(&fixed, "fixed")?,
-            releases: rows(&releases, "releases")?,
+            fixed: rows(py, &fixed, "fixed")?,
+            releases: rows(py, &releases, "releases")?,
         };
         let mut model = py
             .detach(|| Model::new(spec))
@@ -269,8 +276,8 @@ impl PyModel {
         max_jump: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let model = &*self.inner;
-        let loads: Vec<[f64; 3]> = rows(&loads, "loads")?;
-        let distributed: Vec<[f64; 2]> = rows(&distributed, "distributed")?;
+        let loads: Vec<[f64; 3]> = rows(py, &loads, "loads")?;
+        let distributed: Vec<[f64; 2]> = rows(py, &distributed, "distributed")?;
         let fref = model
             .load_vector(&loads, &distributed)
             .map_err(|e| to_py_err(py, &e, None, None))?;

@@ -78,8 +78,8 @@ fn load_vector(
     loads: &PyReadonlyArray2<'_, f64>,
     distributed: &PyReadonlyArray2<'_, f64>,
 ) -> PyResult<Vec<f64>> {
-    let loads: Vec<[f64; 3]> = rows(loads, "loads")?;
-    let distributed: Vec<[f64; 2]> = rows(distributed, "distributed")?;
+    let loads: Vec<[f64; 3]> = rows(py, loads, "loads")?;
+    let distributed: Vec<[f64; 2]> = rows(py, distributed, "distributed")?;
     m.load_vector(&loads, &distributed)
         .map_err(|e| to_py_err(py, &e, None, None))
 }

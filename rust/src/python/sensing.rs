@@ -5,6 +5,7 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::{Mutex, MutexGuard};
 
 use super::{failure_to_py, path_dict, rows, to_py_err, PyModel};
 use crate::control::prescribed::PrescribedSolver;
@@ -68,7 +69,7 @@ fn solve_prescribed<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let model = model.get().inner.clone();
     let dofs = indices(py, &dofs, "prescribed dof")?;
-    let loads: Vec<[f64; 3]> = rows(&loads, "loads")?;
+    let loads: Vec<[f64; 3]> = rows(py, &loads, "loads")?;
     let fref = model.load_vector(&loads, &[]).map_err(|e| err(py, e))?;
     let ctl = super::load_control(
         increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump,
@@ -95,9 +96,21 @@ fn solve_prescribed<'py>(
 }
 
 /// Force estimator (see `finray_rs.sensing.ForceEstimator` for the documented API).
-#[pyclass(module = "finray_rs._core", name = "ForceEstimator")]
+///
+/// Safe to share between threads: the estimator (its warm start) sits behind a mutex, so
+/// concurrent calls run one after the other (each waits with the GIL released) instead of
+/// failing with PyO3's "Already borrowed".
+#[pyclass(frozen, module = "finray_rs._core", name = "ForceEstimator")]
 pub struct PyForceEstimator {
-    inner: Estimator,
+    inner: Mutex<Estimator>,
+}
+
+impl PyForceEstimator {
+    /// The estimator, locked; a poisoned lock (a panic in another call) is recovered: the
+    /// estimator's state is a warm start only, never a result.
+    fn lock(&self) -> MutexGuard<'_, Estimator> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
 }
 
 fn estimate_dict<'py>(
@@ -209,35 +222,40 @@ impl PyForceEstimator {
             opts,
         )
         .map_err(|e| err(py, e))?;
-        Ok(Self { inner })
+        Ok(Self {
+            inner: Mutex::new(inner),
+        })
     }
 
     #[getter]
-    fn n_params(&self) -> usize {
-        self.inner.n_params()
+    fn n_params(&self, py: Python<'_>) -> usize {
+        py.detach(|| self.lock().n_params())
     }
 
     /// Forget the warm start.
-    fn reset(&mut self) {
-        self.inner.reset();
+    fn reset(&self, py: Python<'_>) {
+        py.detach(|| self.lock().reset());
     }
 
     /// One frame: `observed` (n_obs, 2) displacements (u, w) [m]; returns a dict.
     fn estimate<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         observed: PyReadonlyArray2<'_, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let y: Vec<f64> = rows::<2, f64>(&observed, "observed displacements")?.concat();
-        let inner = &mut self.inner;
-        let e = py.detach(|| inner.estimate(&y)).map_err(|e| err(py, e))?;
-        estimate_dict(py, &e, self.inner.model().n_nodes())
+        let y: Vec<f64> = rows::<2, f64>(py, &observed, "observed displacements")?.concat();
+        let (e, n) = py.detach(|| {
+            let mut inner = self.lock();
+            (inner.estimate(&y), inner.model().n_nodes())
+        });
+        let e = e.map_err(|e| err(py, e))?;
+        estimate_dict(py, &e, n)
     }
 
     /// A sequence (k, n_obs, 2) [m], each frame warm-started from the previous; returns a
     /// dict of stacked arrays and `times` (k,) [s] per frame (measured in Rust).
     fn estimate_sequence<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         frames: PyReadonlyArray3<'_, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
@@ -255,11 +273,12 @@ impl PyForceEstimator {
         let flat: Vec<f64> = a.iter().copied().collect();
         let slices: Vec<&[f64]> = flat.chunks(2 * m).collect();
         let mut times = vec![0.0; k];
-        let inner = &mut self.inner;
-        let res = py.detach(|| inner.estimate_sequence(&slices, |i, t| times[i] = t));
+        let (res, n, np) = py.detach(|| {
+            let mut inner = self.lock();
+            let res = inner.estimate_sequence(&slices, |i, t| times[i] = t);
+            (res, inner.model().n_nodes(), inner.n_params())
+        });
         let est = res.map_err(|(i, e)| err(py, in_frame(i, e)))?;
-        let n = self.inner.model().n_nodes();
-        let np = self.inner.n_params();
         let d = PyDict::new(py);
         let cat =
             |f: &dyn Fn(&Estimate) -> Vec<f64>| -> Vec<f64> { est.iter().flat_map(f).collect() };
