@@ -307,15 +307,18 @@ def test_element_level_overflow_raises_numerical_range_error(call):
 # ---------------------------------------------------------------------------------------
 
 
-def test_max_allowable_force_refuses_an_absurd_reference_force_at_once():
+def test_absurd_load_magnitudes_are_refused_at_once():
     f = fr.FinRay(elems_per_segment=2)
     t0 = time.perf_counter()
     with pytest.raises(fr.OptionsError, match="reference_force"):
         f.max_allowable_force(4, reference_force=1e200)
-    with pytest.raises(fr.OptionsError, match="initial_force_step"):
-        f.max_allowable_force(4, initial_force_step=1e6)
     with pytest.raises(fr.OptionsError, match="reference_force"):
         f.max_allowable_force(4, reference_force="1")
+    for call in (f.model.solve, f.model.solve_arclength, lambda l: f.model.solve_many([l])):
+        with pytest.raises(fr.ModelError, match=r"loads|load case"):
+            call(f.point_load(4, 1e200))
+    with pytest.raises(fr.ModelError, match="distributed"):
+        f.model.solve(distributed=np.full((f.model.n_elements, 2), 1e160))
     assert time.perf_counter() - t0 < 1.0
 
 

@@ -20,11 +20,16 @@ import numpy as np
 
 from .errors import ModelError, OptionsError
 
-__all__ = ["MAX_COUNT", "MAX_MESH_ELEMENTS", "integer", "number", "boolean", "real_array", "index_array", "finite_result"]
+__all__ = ["MAX_COUNT", "MAX_LOAD", "MAX_MESH_ELEMENTS", "integer", "number", "boolean", "real_array", "load_array", "index_array", "finite_result"]
 
 #: Largest accepted count option (increments, max_iter, max_steps, ...): far above any
 #: useful value, far below one that exhausts memory.
 MAX_COUNT = 10**7
+
+#: Largest accepted load magnitude [N, N m, N/m]: the solvers form squared norms of load
+#: and internal-force vectors, which overflow float64 near 1e154; beyond 1e100 a load is a
+#: units mistake, and arc length with a 1e160 N reference load ran for minutes.
+MAX_LOAD = 1e100
 
 #: Largest mesh a generated finger (FinRay, JointFinRay) may have, in elements (the Rust
 #: core's cap of FinRay meshes).
@@ -178,3 +183,17 @@ def finite_result(name: str, a: np.ndarray, *, hint: str = "") -> np.ndarray:
         f"{name}[{', '.join(map(str, pos))}] = {arr[pos]} is not finite: the state is too large "
         f"for float64 arithmetic{hint}"
     )
+
+
+def load_array(name: str, v, *, error=ModelError) -> np.ndarray:
+    """:func:`real_array` for loads: also every finite entry of magnitude <= :data:`MAX_LOAD`
+    (NaN/inf are left to the core, which names the node and dof)."""
+    a = real_array(name, v, error=error)
+    big = np.isfinite(a) & (np.abs(a) > MAX_LOAD)
+    if big.any():
+        pos = tuple(int(i) for i in np.argwhere(big)[0]) if a.ndim else ()
+        raise error(
+            f"{name}[{', '.join(map(str, pos))}] = {a[pos]:g} is beyond the accepted load magnitude "
+            f"{MAX_LOAD:g} (in SI units: a units mistake?)"
+        )
+    return a

@@ -13,7 +13,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from . import _core
-from ._validate import integer, real_array
+from ._validate import integer, load_array
 from .errors import ModelError
 from .model import load_control_options
 from .solution import Solution
@@ -30,7 +30,7 @@ def _options(increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump, 
 
 
 def _loads_array(loads, n: int, k: int) -> np.ndarray:
-    arr = real_array(f"load case {k}", loads)
+    arr = load_array(f"load case {k}", loads)
     if arr.shape != (n, 3):
         raise ModelError(f"load case {k} must have shape ({n}, 3), got {arr.shape}")
     return arr

@@ -7,7 +7,7 @@ from typing import Mapping, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._validate import boolean, finite_result, index_array, integer, number, real_array
+from ._validate import boolean, finite_result, index_array, integer, load_array, number, real_array
 from .errors import ModelError
 from .solution import Solution
 
@@ -234,10 +234,10 @@ class Model:
     def _load_arrays(self, loads, distributed):
         """Validated (n, 3) nodal loads and (m, 2) or (0, 2) distributed loads."""
         n, m = self.n_nodes, self.n_elements
-        loads_arr = np.zeros((n, 3)) if loads is None else real_array("loads", loads)
+        loads_arr = np.zeros((n, 3)) if loads is None else load_array("loads", loads)
         if loads_arr.shape != (n, 3):
             raise ModelError(f"loads must have shape ({n}, 3), got {loads_arr.shape}")
-        dist = np.zeros((0, 2)) if distributed is None else real_array("distributed", distributed)
+        dist = np.zeros((0, 2)) if distributed is None else load_array("distributed", distributed)
         if distributed is not None and dist.shape != (m, 2):
             raise ModelError(f"distributed must have shape ({m}, 2), got {dist.shape}")
         return loads_arr, dist

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
-from ._validate import boolean, integer, number
+from ._validate import MAX_LOAD, boolean, integer, number
 from .errors import ConvergenceError, ModelError, OptionsError
 from .solution import Solution
 
@@ -321,22 +321,11 @@ def max_allowable_force(
     **options,
 ) -> MaxAllowableForce:
     """See :meth:`finray_rs.FinRay.max_allowable_force`."""
-    ref = number("reference_force", reference_force, positive=True)
-    fmax = number("max_force", max_force, positive=True)
+    ref = number("reference_force", reference_force, positive=True, maximum=MAX_LOAD)
+    fmax = number("max_force", max_force, positive=True, maximum=MAX_LOAD)
     node = finray.node(i)
     limit = finray.height if max_displacement is None else _float("max_displacement", max_displacement)
-    if initial_force_step is None:
-        step = 0.1 * ref
-        if step > fmax:
-            raise OptionsError(
-                f"reference_force = {ref:g} N: its default first step (0.1 reference_force = "
-                f"{step:g} N) is beyond max_force = {fmax:g} N; give a reference_force of the "
-                "order of the forces of interest (<= 10 max_force), or initial_force_step"
-            )
-    else:
-        step = number("initial_force_step", initial_force_step, positive=True)
-        if step > fmax:
-            raise OptionsError(f"initial_force_step = {step:g} N must not exceed max_force = {fmax:g} N")
+    step = 0.1 * ref if initial_force_step is None else number("initial_force_step", initial_force_step, positive=True)
     sol = solve_arclength(
         finray.model,
         finray.point_load(i, ref),
