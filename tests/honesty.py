@@ -9,7 +9,9 @@ and ``Model.tangent_dense``), never read back from the solver's own bookkeeping:
   load control max(‖F‖, |λ_k|‖F‖, ‖reactions_k‖) (:meth:`finray_rs.Model.solve`), arc
   length max(|λ_k|, max_{j<=k} |λ_j|) ‖F‖ ∨ ‖reactions_k‖ (:meth:`Model.solve_arclength`);
   and the reported residual itself at most ``REPORTED_CAP`` × tol or the round-off floor
-  ``ROUNDOFF_FLOOR`` (a residual far above the tolerance is never returned silently);
+  ``ROUNDOFF_EPS`` × eps × cond(K_free) at that state (numpy eigenvalues), the multiple of
+  eps the README's round-off rule names (a residual far above both is never returned
+  silently);
 * **stability count** — the reported negative-eigenvalue count of state k lies between the
   number of eigenvalues of the constrained dense tangent (free dofs) below −δ and below +δ,
   δ = ``EIG_REL`` × max |eigenvalue| (numpy ``eigvalsh``); −1 ("not computed") is reported
@@ -32,7 +34,7 @@ import finray_rs as fr
 
 RESIDUAL_SLACK = 10.0  # computed vs reported residual: summation order, not tolerance
 REPORTED_CAP = 100.0  # reported residual may exceed tol by this factor (round-off rule) ...
-ROUNDOFF_FLOOR = 1e-10  # ... or be below this floor
+ROUNDOFF_EPS = 64.0  # ... or be below ROUNDOFF_EPS * eps * cond(K_free)
 EIG_REL = 1e-9  # eigenvalues within this relative band of zero may count either way
 JUMP_SLACK = 1.0 + 1e-6
 
@@ -61,12 +63,14 @@ def relative_residual(model, state, lam, fref, free, scale_lambda) -> float:
     return float(np.linalg.norm(r[free])) / (scale if scale > 0 else 1.0)
 
 
-def negative_band(model, state, free) -> tuple[int, int]:
-    """(#eig < −δ, #eig < +δ) of the constrained tangent at ``state``."""
+def negative_band(model, state, free) -> tuple[int, int, float]:
+    """(#eig < −δ, #eig < +δ, condition number) of the constrained tangent at ``state``."""
     k = model.tangent_dense(state)[np.ix_(free, free)]
     ev = np.linalg.eigvalsh(0.5 * (k + k.T))
-    d = EIG_REL * max(float(np.max(np.abs(ev))), np.finfo(float).tiny)
-    return int(np.sum(ev < -d)), int(np.sum(ev < d))
+    big = max(float(np.max(np.abs(ev))), np.finfo(float).tiny)
+    d = EIG_REL * big
+    small = float(np.min(np.abs(ev)))
+    return int(np.sum(ev < -d)), int(np.sum(ev < d)), (big / small if small > 0 else np.inf)
 
 
 def check_solution(model, sol, fref_nodal, *, kind: str, tol: float, max_jump: float = 3.0,
@@ -92,6 +96,7 @@ def check_solution(model, sol, fref_nodal, *, kind: str, tol: float, max_jump: f
     counts = []
     for k in range(k_all):
         lam = lams[k]
+        lo, hi, cond = negative_band(model, states[k], free)
         lam_max_so_far = max(lam_max_so_far, abs(lam))
         scale_lam = max(1.0, abs(lam)) if kind == "load" else lam_max_so_far
         if k > 0 or np.any(states[k] != 0):
@@ -105,9 +110,10 @@ def check_solution(model, sol, fref_nodal, *, kind: str, tol: float, max_jump: f
             if not rel <= bound:
                 out.append(f"state {k} (lambda={lam:.6g}): residual {rel:.3e} > {bound:.3e} "
                            f"(reported {rep:.3e}, tol {tol:.1e})")
-            if not rep <= max(REPORTED_CAP * tol, ROUNDOFF_FLOOR):
-                out.append(f"state {k} (lambda={lam:.6g}): reported residual {rep:.3e} accepted at tol {tol:.1e}")
-        lo, hi = negative_band(model, states[k], free)
+            floor = ROUNDOFF_EPS * np.finfo(float).eps * cond
+            if not rep <= max(REPORTED_CAP * tol, floor):
+                out.append(f"state {k} (lambda={lam:.6g}): reported residual {rep:.3e} accepted at tol {tol:.1e} "
+                           f"(round-off floor {floor:.1e}, cond {cond:.2e})")
         n_rep = int(negs[k])
         counts.append((lo, hi))
         if n_rep == -1:

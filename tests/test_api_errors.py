@@ -174,6 +174,19 @@ def test_bad_solve_options_are_named(opts, match):
         m.solve_many([tip_load(m)], **opts)
 
 
+def test_path_memory_is_budgeted():
+    f = fr.FinRay(elems_per_segment=8)
+    n = f.model.n_dofs
+    t0 = time.perf_counter()
+    with pytest.raises(fr.OptionsError, match="increments = 10000000 would store"):
+        f.solve(2, 0.1, increments=10**7)
+    with pytest.raises(fr.OptionsError, match="max_steps"):
+        f.model.solve_arclength(f.point_load(2, 0.1), max_steps=10**7)
+    with pytest.raises(fr.OptionsError, match="increments"):
+        f.solve_many([(2, 0.1)] * 3, increments=2 * 10**8 // (3 * n) + 1)
+    assert time.perf_counter() - t0 < 1.0
+
+
 def test_integral_floats_and_numpy_scalars_are_accepted():
     m = cantilever()
     a = m.solve(tip_load(m), increments=np.int64(4), max_iter=30.0, tol=np.float32(1e-8), adaptive=np.bool_(True))

@@ -20,11 +20,15 @@ import numpy as np
 
 from .errors import ModelError, OptionsError
 
-__all__ = ["MAX_COUNT", "MAX_LOAD", "MAX_MESH_ELEMENTS", "integer", "number", "boolean", "real_array", "load_array", "index_array", "finite_result"]
+__all__ = ["MAX_COUNT", "MAX_PATH_VALUES", "path_budget", "MAX_LOAD", "MAX_MESH_ELEMENTS", "integer", "number", "boolean", "real_array", "load_array", "index_array", "finite_result"]
 
 #: Largest accepted count option (increments, max_iter, max_steps, ...): far above any
 #: useful value, far below one that exhausts memory.
 MAX_COUNT = 10**7
+
+#: Largest number of stored path values (states × 3n dofs) a count option may ask for:
+#: 2e8 float64 = 1.6 GB. ``increments`` / ``max_steps`` beyond this / (3n) are refused.
+MAX_PATH_VALUES = 2 * 10**8
 
 #: Largest accepted load magnitude [N, N m, N/m]: the solvers form squared norms of load
 #: and internal-force vectors, which overflow float64 near 1e154; beyond 1e100 a load is a
@@ -197,3 +201,15 @@ def load_array(name: str, v, *, error=ModelError) -> np.ndarray:
             f"{MAX_LOAD:g} (in SI units: a units mistake?)"
         )
     return a
+
+
+def path_budget(name: str, count, n_dofs: int, *, error=OptionsError):
+    """``count`` (an already checked int or None) unchanged if ``count`` states of ``n_dofs``
+    values fit in :data:`MAX_PATH_VALUES`; else a named error (the path would not fit in
+    memory: the process would abort in the allocator)."""
+    if count is not None and count * max(n_dofs, 1) > MAX_PATH_VALUES:
+        raise error(
+            f"{name} = {count} would store {count} states of {n_dofs} dofs, more than "
+            f"{MAX_PATH_VALUES:g} values: at most {MAX_PATH_VALUES // max(n_dofs, 1)} for this model"
+        )
+    return count

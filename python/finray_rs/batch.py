@@ -13,7 +13,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from . import _core
-from ._validate import integer, load_array
+from ._validate import integer, load_array, path_budget
 from .errors import ModelError
 from .model import load_control_options
 from .solution import Solution
@@ -69,6 +69,7 @@ def solve_load_cases(model, loads_list: Iterable, *, increments: int | None = 10
     arrs = [_loads_array(l, model.n_nodes, k) for k, l in enumerate(loads_list)]
     if not arrs:
         return []
+    path_budget("increments", opts[0], model.n_dofs * len(arrs))
     return _collect(_core.solve_load_cases(model._core, arrs, *opts, threads), return_exceptions)
 
 
@@ -94,6 +95,7 @@ def solve_batch(models: Sequence, loads_list: Sequence, *, increments: int | Non
     arrs = [_loads_array(l, m.n_nodes, k) for k, (m, l) in enumerate(zip(models, loads_list))]
     if not arrs:
         return []
+    path_budget("increments", opts[0], sum(m.n_dofs for m in models))
     return _collect(_core.solve_models([m._core for m in models], arrs, *opts, threads),
                     return_exceptions)
 

@@ -191,7 +191,7 @@ class JointFinRay:
     def point_load(self, i: int, force: float) -> np.ndarray:
         """(n, 3) loads: the dead force (force [N], 0) at Ci."""
         loads = np.zeros((len(self.nodes), 3))
-        loads[self.node(i), 0] = float(force)
+        loads[self.node(i), 0] = number("force [N]", force, error=ModelError)
         return loads
 
     def solve(self, node: int, force: float, **options) -> Solution:

@@ -7,7 +7,7 @@ from typing import Mapping, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._validate import boolean, finite_result, index_array, integer, load_array, number, real_array
+from ._validate import boolean, finite_result, index_array, integer, load_array, number, path_budget, real_array
 from .errors import ModelError
 from .solution import Solution
 
@@ -228,6 +228,7 @@ class Model:
             increments=increments, adaptive=adaptive, tol=tol, tol_disp=tol_disp,
             max_iter=max_iter, min_step=min_step, max_jump=max_jump,
         )
+        path_budget("increments", opts[0], self.n_dofs)
         d = self._core.solve_load(loads_arr, dist, *opts)
         return Solution._from_dict(d, converged=True)
 

@@ -22,7 +22,7 @@ from typing import Mapping, Optional, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._validate import boolean, index_array, integer, number, real_array
+from ._validate import boolean, index_array, integer, number, path_budget, real_array
 from ._stats import chi2_sf
 from .errors import ConvergenceError, ModelError, OptionsError, PoorFitError, PoorFitWarning
 from .model import Model, load_control_options
@@ -197,6 +197,7 @@ def solve_prescribed(
         increments=increments, adaptive=adaptive, tol=tol, tol_disp=tol_disp,
         max_iter=max_iter, min_step=min_step, max_jump=max_jump,
     )
+    path_budget("increments", opts[0], m.n_dofs)
     dofs = [3 * int(nd) + int(d) for nd, d in rows]
     d = _core.solve_prescribed(m._core, dofs, [float(v) for v in values], loads_arr, *opts)
     base = Solution._from_dict(d, converged=True)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
-from ._validate import MAX_LOAD, boolean, integer, number
+from ._validate import MAX_LOAD, boolean, integer, number, path_budget
 from .errors import ConvergenceError, ModelError, OptionsError
 from .solution import Solution
 
@@ -191,7 +191,7 @@ def _arc_options(
         arc_length=None if arc_length is None else _float("arc_length", arc_length),
         initial_load_step=_float("initial_load_step", initial_load_step),
         psi=_float("psi", psi),
-        max_steps=_opt_int("max_steps", max_steps),
+        max_steps=path_budget("max_steps", _opt_int("max_steps", max_steps), model.n_dofs),
         max_load_factor=_float("max_load_factor", max_load_factor),
         min_load_factor=_float("min_load_factor", min_load_factor),
         max_path_length=_float("max_path_length", max_path_length),
@@ -296,7 +296,8 @@ def solve_displacement(
     try:
         d = _core.solve_displacement(
             model._core, loads_arr, dist, g, _float("target", target),
-            _opt_int("increments", increments), boolean("adaptive", adaptive), _float("min_step", min_step),
+            path_budget("increments", _opt_int("increments", increments), model.n_dofs),
+            boolean("adaptive", adaptive), _float("min_step", min_step),
             None if max_load_factor is None else _float("max_load_factor", max_load_factor),
             _opt_int("max_critical_points", max_critical_points, allow_none=True),
             boolean("detect_critical", detect_critical), boolean("locate_critical", locate_critical),
