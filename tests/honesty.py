@@ -9,9 +9,10 @@ and ``Model.tangent_dense``), never read back from the solver's own bookkeeping:
   load control max(‖F‖, |λ_k|‖F‖, ‖reactions_k‖) (:meth:`finray_rs.Model.solve`), arc
   length max(|λ_k|, max_{j<=k} |λ_j|) ‖F‖ ∨ ‖reactions_k‖ (:meth:`Model.solve_arclength`);
   and the reported residual itself at most ``REPORTED_CAP`` × tol or the round-off floor
-  ``ROUNDOFF_EPS`` × eps × cond(K_free) at that state (numpy eigenvalues), the multiple of
-  eps the README's round-off rule names (a residual far above both is never returned
-  silently);
+  ``ROUNDOFF_EPS`` × eps × ‖ |K| |u| ‖_free / scale_k (the size of the elastic forces that
+  cancel in F_int, a componentwise backward-error bound; ``ROUNDOFF_EPS`` = 64 is the
+  multiple of eps the README's round-off rule names): a residual far above both is never
+  returned silently;
 * **stability count** — the reported negative-eigenvalue count of state k lies between the
   number of eigenvalues of the constrained dense tangent (free dofs) below −δ and below +δ,
   δ = ``EIG_REL`` × max |eigenvalue| (numpy ``eigvalsh``); −1 ("not computed") is reported
@@ -34,7 +35,7 @@ import finray_rs as fr
 
 RESIDUAL_SLACK = 10.0  # computed vs reported residual: summation order, not tolerance
 REPORTED_CAP = 100.0  # reported residual may exceed tol by this factor (round-off rule) ...
-ROUNDOFF_EPS = 64.0  # ... or be below ROUNDOFF_EPS * eps * cond(K_free)
+ROUNDOFF_EPS = 64.0  # ... or be below ROUNDOFF_EPS * eps * || |K| |u| || / scale
 EIG_REL = 1e-9  # eigenvalues within this relative band of zero may count either way
 JUMP_SLACK = 1.0 + 1e-6
 
@@ -54,13 +55,17 @@ def weights(model: fr.Model, free: np.ndarray) -> np.ndarray:
     return w[free]
 
 
-def relative_residual(model, state, lam, fref, free, scale_lambda) -> float:
-    """‖R_free‖ / scale with R = F_int(state) − lam·fref; scale as documented (see module)."""
+def relative_residual(model, state, lam, fref, free, scale_lambda) -> tuple[float, float]:
+    """(‖R_free‖ / scale, round-off floor) with R = F_int(state) − lam·fref; scale as
+    documented (see module); floor = ROUNDOFF_EPS·eps·‖ |K| |u| ‖_free / scale."""
     fint = model.internal_force(state).ravel()
     r = fint - lam * fref
     fnorm = float(np.linalg.norm(fref))
     scale = max(abs(scale_lambda) * fnorm, float(np.linalg.norm(r[~free])))
-    return float(np.linalg.norm(r[free])) / (scale if scale > 0 else 1.0)
+    scale = scale if scale > 0 else 1.0
+    terms = (np.abs(model.tangent_dense(state)) @ np.abs(np.asarray(state, dtype=float).ravel()))[free]
+    floor = ROUNDOFF_EPS * np.finfo(float).eps * float(np.linalg.norm(terms)) / scale
+    return float(np.linalg.norm(r[free])) / scale, floor
 
 
 def negative_band(model, state, free) -> tuple[int, int, float]:
@@ -101,7 +106,7 @@ def check_solution(model, sol, fref_nodal, *, kind: str, tol: float, max_jump: f
         scale_lam = max(1.0, abs(lam)) if kind == "load" else lam_max_so_far
         if k > 0 or np.any(states[k] != 0):
             try:
-                rel = relative_residual(model, states[k], lam, fref, free, scale_lam)
+                rel, floor = relative_residual(model, states[k], lam, fref, free, scale_lam)
             except fr.FinRayError as e:
                 out.append(f"state {k}: residual not computable ({type(e).__name__}: {e})")
                 continue
@@ -110,7 +115,6 @@ def check_solution(model, sol, fref_nodal, *, kind: str, tol: float, max_jump: f
             if not rel <= bound:
                 out.append(f"state {k} (lambda={lam:.6g}): residual {rel:.3e} > {bound:.3e} "
                            f"(reported {rep:.3e}, tol {tol:.1e})")
-            floor = ROUNDOFF_EPS * np.finfo(float).eps * cond
             if not rep <= max(REPORTED_CAP * tol, floor):
                 out.append(f"state {k} (lambda={lam:.6g}): reported residual {rep:.3e} accepted at tol {tol:.1e} "
                            f"(round-off floor {floor:.1e}, cond {cond:.2e})")

@@ -361,3 +361,25 @@ def test_joint_finray_mesh_is_capped_quickly():
     with pytest.raises(fr.ModelError, match="timoshenko"):
         fr.JointFinRay(timoshenko="no")
     assert time.perf_counter() - t0 < 2.0
+
+
+def test_every_exception_the_test_suite_expects_is_a_finrayerror():
+    # The exceptions the existing suite provokes through the public API (pytest.raises(X)):
+    # each X is a FinRayError subclass; the only others are the validation subpackage's
+    # reference-data checks (tests/test_continuum.py), which are not library API.
+    import re
+
+    tests = pathlib.Path(__file__).parent
+    seen = set()
+    for path in tests.glob("test_*.py"):
+        for name in re.findall(r"pytest\.raises\(\(?\s*(?:fr\.|finray_rs\.)?([A-Z]\w+)", path.read_text()):
+            seen.add((path.name, name))
+    assert len(seen) > 20
+    bad = []
+    for file, name in sorted(seen):
+        cls = getattr(fr, name, None) or getattr(fr_errors, name, None)
+        if cls is None and file == "test_continuum.py":
+            continue
+        if cls is None or not issubclass(cls, fr.FinRayError):
+            bad.append((file, name))
+    assert not bad, bad
