@@ -383,3 +383,14 @@ def test_every_exception_the_test_suite_expects_is_a_finrayerror():
         if cls is None or not issubclass(cls, fr.FinRayError):
             bad.append((file, name))
     assert not bad, bad
+
+
+def test_optimize_grid_refuses_a_node_no_design_has():
+    from finray_rs.optimize import optimize_grid
+
+    t0 = time.perf_counter()
+    with pytest.raises(fr.OptionsError, match="node 99 does not exist on any design"):
+        optimize_grid(1.0, node=99)
+    with pytest.raises(fr.OptionsError, match="min_allowable"):
+        optimize_grid("1")
+    assert time.perf_counter() - t0 < 1.0

@@ -20,8 +20,6 @@ SI units; angles in radians. Needs only the compiled core.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ._validate import MAX_MESH_ELEMENTS, boolean, integer, number

@@ -17,6 +17,7 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
+from ._validate import integer, number
 from .errors import ConvergenceError, GeometryError, OptionsError
 from .finray import FinRay
 
@@ -114,11 +115,18 @@ def optimize_grid(
 ) -> OptimizeResult:
     """Exhaustive search of ``grid`` (every combination of its values) for the most compliant
     design with allowable force >= ``min_allowable`` [N]."""
-    if not (min_allowable > 0 and math.isfinite(min_allowable)):
-        raise OptionsError(f"min_allowable must be a positive force in N, got {min_allowable}")
+    min_allowable = number("min_allowable [N]", min_allowable, positive=True)
+    node = integer("node", node, minimum=1)
+    force = number("force [N]", force, positive=True)
     grid = default_grid() if grid is None else grid
     keys = list(grid)
     designs = [dict(zip(keys, values)) for values in itertools.product(*(grid[k] for k in keys))]
+    ks = [d.get("n_crossbeams", 4) for d in designs]
+    if designs and all(isinstance(k, int) and node > k for k in ks):
+        raise OptionsError(
+            f"node {node} does not exist on any design of the grid (contact junctions 1..k, "
+            f"k = n_crossbeams <= {max(ks)})"
+        )
     items = [(d, node, force, elems_per_segment) for d in designs]
     results = []
     if executor is None:
