@@ -101,7 +101,12 @@ def check_solution(model, sol, fref_nodal, *, kind: str, tol: float, max_jump: f
     counts = []
     for k in range(k_all):
         lam = lams[k]
-        lo, hi, cond = negative_band(model, states[k], free)
+        try:
+            lo, hi, cond = negative_band(model, states[k], free)
+        except fr.FinRayError as e:  # a returned state the element calls cannot evaluate
+            out.append(f"state {k} (lambda={lam:.6g}): tangent not computable ({type(e).__name__}: {e})")
+            counts.append((0, 10**9))
+            continue
         lam_max_so_far = max(lam_max_so_far, abs(lam))
         scale_lam = max(1.0, abs(lam)) if kind == "load" else lam_max_so_far
         if k > 0 or np.any(states[k] != 0):

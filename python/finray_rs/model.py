@@ -121,7 +121,10 @@ class Model:
         if releases is None:
             rel = np.zeros((m, 2), dtype=bool)
         else:
-            rel = np.asarray(releases)
+            try:
+                rel = np.asarray(releases)
+            except (TypeError, ValueError) as e:
+                raise ModelError(f"releases must be a bool array of shape ({m}, 2), got {releases!r:.60}: {e}") from None
             if rel.shape != (m, 2) or rel.dtype != bool:
                 raise ModelError(f"releases must be a bool array of shape ({m}, 2), got {rel.dtype} {rel.shape}")
             rel = np.ascontiguousarray(rel)

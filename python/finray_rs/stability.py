@@ -190,7 +190,7 @@ def _arc_options(
     return dict(
         arc_length=None if arc_length is None else _float("arc_length", arc_length),
         initial_load_step=_float("initial_load_step", initial_load_step),
-        psi=_float("psi", psi),
+        psi=number("psi", psi, nonnegative=True, maximum=MAX_LOAD),  # psi² overflows beyond ~1e154
         max_steps=path_budget("max_steps", _opt_int("max_steps", max_steps), model.n_dofs),
         max_load_factor=_float("max_load_factor", max_load_factor),
         min_load_factor=_float("min_load_factor", min_load_factor),

@@ -28,9 +28,11 @@ explores them and reports what it finds. Prints a JSON summary (counts and up to
 from __future__ import annotations
 
 import argparse
+import base64
 import json
 import math
 import os
+import pickle
 import selectors
 import subprocess
 import sys
@@ -298,7 +300,9 @@ def run_case(case, ci: bool) -> tuple[str, str]:
                 m.solve_displacement(a["node"], a["dof"], a["target"], loads, **opts)
                 return "ok", ""
             elif kind == "solve_prescribed":
-                fr.solve_prescribed(m, {a["node"]: a["value"]}, **opts)
+                node = a["node"]
+                node = tuple(map(str, node)) if isinstance(node, (list, dict)) else node  # a dict key
+                fr.solve_prescribed(m, {node: a["value"]}, **opts)
                 return "ok", ""
             else:
                 rng = np.random.default_rng(0)
@@ -346,12 +350,10 @@ def run_case(case, ci: bool) -> tuple[str, str]:
     except Exception as exc:  # noqa: BLE001 - classified, never swallowed silently
         if not isinstance(exc, fr.FinRayError):
             return "undocumented", f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=4)}"
-        if checked is not None and isinstance(checked[1], list) and isinstance(checked[3], float):
-            try:
-                fails = check_exception(checked[0], exc, np.asarray(checked[1]), kind=checked[2], tol=checked[3],
-                                        max_jump=checked[4] if isinstance(checked[4], float) else 3.0)
-            except AssertionError:
-                fails = []
+        if checked is not None and isinstance(checked[3], float) and getattr(exc, "solution", None) is not None:
+            # a .solution exists only after the loads were accepted: they are a valid array
+            fails = check_exception(checked[0], exc, np.asarray(checked[1], dtype=float), kind=checked[2],
+                                    tol=checked[3], max_jump=checked[4] if isinstance(checked[4], float) else 3.0)
             if fails:
                 return "honesty", "; ".join(fails[:3])
         return "documented", f"{type(exc).__name__}: {str(exc)[:300]}"
@@ -421,7 +423,8 @@ def worker(examples: int, seed: int, ci: bool, mem_gb: float) -> None:
     @given(case=strategy)
     def run(case):
         counter[0] += 1
-        out.write(json.dumps({"start": counter[0], "kind": case[0], "case": _short(case)}) + "\n")
+        out.write(json.dumps({"start": counter[0], "kind": case[0], "case": _short(case),
+                              "replay": base64.b64encode(pickle.dumps(case)).decode()}) + "\n")
         out.flush()
         t0 = time.perf_counter()
         outcome, detail = run_case(case, ci)
@@ -456,7 +459,9 @@ def watchdog(examples: int, timeout: float, ci: bool, seed: int, time_limit: flo
         remaining = examples - counts["inputs"]
         cmd = [sys.executable, os.path.abspath(__file__), "--worker", "--examples", str(remaining),
                "--seed", str(seed + restarts), "--mem-gb", str(mem_gb)] + (["--ci"] if ci else [])
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, cwd=TESTS, text=True, bufsize=1)
+        err_path = os.path.join(tempfile.gettempdir(), f"fuzz_api_worker_{os.getpid()}.err")
+        with open(err_path, "w") as err_fh:
+            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err_fh, cwd=TESTS, text=True, bufsize=1)
         restarts += 1
         sel = selectors.DefaultSelector()
         sel.register(proc.stdout, selectors.EVENT_READ)
@@ -476,7 +481,7 @@ def watchdog(examples: int, timeout: float, ci: bool, seed: int, time_limit: flo
                     proc.wait()
                     counts["hang"] += 1
                     counts["inputs"] += 1
-                    found["hang"].append({"case": current, "seconds": round(time.time() - t_case, 1)})
+                    found["hang"].append({"case": current, "replay": replay, "seconds": round(time.time() - t_case, 1)})
                     break
                 continue
             line = proc.stdout.readline()
@@ -485,14 +490,15 @@ def watchdog(examples: int, timeout: float, ci: bool, seed: int, time_limit: flo
                 if current is not None:
                     counts["crash"] += 1
                     counts["inputs"] += 1
-                    found["crash"].append({"case": current, "returncode": rc})
+                    found["crash"].append({"case": current, "replay": replay, "returncode": rc,
+                                           "stderr_tail": _tail(err_path)})
                 break
             try:
                 msg = json.loads(line)
             except json.JSONDecodeError:
                 continue  # stray output of the library under test
             if "start" in msg:
-                current, kind, t_case = msg["case"], msg["kind"], time.time()
+                current, kind, replay, t_case = msg["case"], msg["kind"], msg["replay"], time.time()
                 continue
             counts["inputs"] += 1
             o = msg["outcome"]
@@ -503,7 +509,7 @@ def watchdog(examples: int, timeout: float, ci: bool, seed: int, time_limit: flo
                 name = msg["detail"].split(":")[0]
                 exc_types[name] = exc_types.get(name, 0) + 1
             if o in found:
-                found[o].append({"case": current, "detail": msg["detail"]})
+                found[o].append({"case": current, "replay": replay, "detail": msg["detail"]})
             if msg["seconds"] > slowest[0]:
                 slowest = (msg["seconds"], current[:300])
             if log:
@@ -528,6 +534,21 @@ def watchdog(examples: int, timeout: float, ci: bool, seed: int, time_limit: flo
     if log:
         log.close()
     return summary
+
+
+def _tail(path: str, n: int = 1500) -> str:
+    try:
+        with open(path, errors="replace") as fh:
+            return fh.read()[-n:]
+    except OSError:
+        return ""
+
+
+def replay(token: str):
+    """Re-run one reported input in this process (``token``: the ``replay`` field of a
+    report): ``python -c "import fuzz_api; print(fuzz_api.replay('...'))"`` from tests/fuzz."""
+    sys.path.insert(0, TESTS)
+    return run_case(pickle.loads(base64.b64decode(token)), ci=False)
 
 
 def main(argv=None) -> int:
