@@ -248,6 +248,8 @@ def test_bad_estimator_options_are_named():
         fr.ForceEstimator(f, obs, load_nodes=[f.node(2)], max_iter=True)
     with pytest.raises(fr.OptionsError, match="sigma"):
         fr.ForceEstimator(f, obs, load_nodes=[f.node(2)], sigma="1e-4")
+    with pytest.raises(fr.OptionsError, match="sigma"):
+        fr.ForceEstimator(f, obs, load_nodes=[f.node(2)], sigma=1e300)  # sigma² overflowed
     with pytest.raises(fr.OptionsError, match="moment"):
         fr.ForceEstimator(f, obs, load_nodes=[f.node(2)], moment="no")
     with pytest.raises(fr.OptionsError, match="poor_fit"):

@@ -383,7 +383,7 @@ class ForceEstimator:
         self.observed_nodes = np.array(_node_list("observed_nodes", observed_nodes, n), dtype=np.int64)
         if (load_nodes is None) == (candidate_nodes is None):
             raise ModelError("give exactly one of load_nodes (known location) and candidate_nodes (unknown location)")
-        self.sigma = number("sigma [m]", sigma, positive=True, allow_none=True)
+        self.sigma = number("sigma [m]", sigma, positive=True, allow_none=True, maximum=1e100)
         max_iter = integer("max_iter", max_iter)
         locate_iter = integer("locate_iter", locate_iter)
         tol = number("tol", tol, positive=True)
@@ -481,7 +481,7 @@ class ForceEstimator:
         dof = 2 * len(self.observed_nodes) - self.n_params
         if self.sigma is None or dof <= 0:
             return None, dof, None
-        chi2 = np.asarray(ssr, dtype=float) / self.sigma**2
+        chi2 = np.asarray(ssr, dtype=float) / self.sigma / self.sigma
         p = np.vectorize(lambda c: chi2_sf(float(c), dof), otypes=[float])(chi2)
         if chi2.ndim == 0:
             return float(chi2), dof, float(p)
