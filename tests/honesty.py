@@ -79,12 +79,14 @@ def negative_band(model, state, free) -> tuple[int, int, float]:
 
 
 def check_solution(model, sol, fref_nodal, *, kind: str, tol: float, max_jump: float = 3.0,
-                   max_load_factor: float | None = None, partial: bool = False) -> list[str]:
+                   max_load_factor: float | None = None, partial: bool = False,
+                   detect_critical: bool = True) -> list[str]:
     """Failures of ``sol`` (a :class:`finray_rs.Solution`) as strings.
 
     ``fref_nodal`` (n, 3) the reference (load control: full) nodal loads; ``kind`` "load"
     or "arclength"; ``partial``: the ``.solution`` of an exception (its last state need not
-    be the requested end)."""
+    be the requested end); ``detect_critical``: the option of the trace (False: critical
+    points are documented not to be reported, so a count change needs none)."""
     out = []
     free = free_mask(model)
     fref = np.asarray(fref_nodal, dtype=float).ravel()
@@ -154,7 +156,7 @@ def check_solution(model, sol, fref_nodal, *, kind: str, tol: float, max_jump: f
         for k in range(1, k_all):
             before, after = counts[k - 1], counts[k]
             changed = after[0] > before[1] or after[1] < before[0]
-            if changed and not any(k - 1 <= s <= k for s in cps):
+            if changed and detect_critical and not any(k - 1 <= s <= k for s in cps):
                 out.append(f"step {k - 1}->{k} (lambda {lams[k - 1]:.6g}->{lams[k]:.6g}): negative count "
                            f"{before} -> {after} with no critical point reported")
         if (not partial and max_load_factor is not None and sol.stop_reason == "max_load_factor"
@@ -163,7 +165,7 @@ def check_solution(model, sol, fref_nodal, *, kind: str, tol: float, max_jump: f
     return out
 
 
-def check_exception(model, exc, fref_nodal, *, kind, tol, max_jump=3.0) -> list[str]:
+def check_exception(model, exc, fref_nodal, *, kind, tol, max_jump=3.0, detect_critical=True) -> list[str]:
     """Failures of a raised exception: not a FinRayError, or a ``.solution`` whose states
     fail :func:`check_solution`."""
     if not isinstance(exc, fr.FinRayError):
@@ -172,4 +174,5 @@ def check_exception(model, exc, fref_nodal, *, kind, tol, max_jump=3.0) -> list[
     if sol is None:
         return []
     return [f"in .solution of {type(exc).__name__}: {f}" for f in
-            check_solution(model, sol, fref_nodal, kind=kind, tol=tol, max_jump=max_jump, partial=True)]
+            check_solution(model, sol, fref_nodal, kind=kind, tol=tol, max_jump=max_jump, partial=True,
+                           detect_critical=detect_critical)]

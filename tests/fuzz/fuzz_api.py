@@ -313,7 +313,8 @@ def run_case(case, ci: bool) -> tuple[str, str]:
                 return "ok", ""
             if isinstance(checked[1], list) and isinstance(checked[3], float) and isinstance(checked[4], float):
                 fails = check_solution(m, sol, np.asarray(loads), kind=checked[2], tol=checked[3],
-                                       max_jump=checked[4], max_load_factor=checked[5])
+                                       max_jump=checked[4], max_load_factor=checked[5],
+                                       detect_critical=opts.get("detect_critical", True) is not False)
                 if fails:
                     return "honesty", "; ".join(fails[:3])
             return "ok", ""
@@ -353,7 +354,9 @@ def run_case(case, ci: bool) -> tuple[str, str]:
         if checked is not None and isinstance(checked[3], float) and getattr(exc, "solution", None) is not None:
             # a .solution exists only after the loads were accepted: they are a valid array
             fails = check_exception(checked[0], exc, np.asarray(checked[1], dtype=float), kind=checked[2],
-                                    tol=checked[3], max_jump=checked[4] if isinstance(checked[4], float) else 3.0)
+                                    tol=checked[3], max_jump=checked[4] if isinstance(checked[4], float) else 3.0,
+                                    detect_critical=checked[0] is not None and a.get("opts", {}).get(
+                                        "detect_critical", True) is not False)
             if fails:
                 return "honesty", "; ".join(fails[:3])
         return "documented", f"{type(exc).__name__}: {str(exc)[:300]}"
