@@ -334,6 +334,8 @@ def test_absurd_load_magnitudes_are_refused_at_once():
             call(f.point_load(4, 1e200))
     with pytest.raises(fr.ModelError, match="distributed"):
         f.model.solve(distributed=np.full((f.model.n_elements, 2), 1e160))
+    with pytest.raises(fr.ModelError, match="outside the accepted load magnitudes"):
+        f.model.solve_arclength(f.point_load(4, 1e-159))  # hung: its square underflows
     assert time.perf_counter() - t0 < 1.0
 
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from .errors import ModelError, OptionsError
 
-__all__ = ["MAX_COUNT", "MAX_PATH_VALUES", "path_budget", "MAX_LOAD", "MAX_MESH_ELEMENTS", "integer", "number", "boolean", "real_array", "load_array", "index_array", "finite_result"]
+__all__ = ["MAX_COUNT", "MAX_PATH_VALUES", "path_budget", "MAX_LOAD", "MIN_LOAD", "MAX_MESH_ELEMENTS", "integer", "number", "boolean", "real_array", "load_array", "index_array", "finite_result"]
 
 #: Largest accepted count option (increments, max_iter, max_steps, ...): far above any
 #: useful value, far below one that exhausts memory.
@@ -34,6 +34,11 @@ MAX_PATH_VALUES = 2 * 10**8
 #: and internal-force vectors, which overflow float64 near 1e154; beyond 1e100 a load is a
 #: units mistake, and arc length with a 1e160 N reference load ran for minutes.
 MAX_LOAD = 1e100
+
+#: Smallest accepted non-zero load magnitude [N, N m, N/m]: below it the solvers' scaling
+#: with the load's norm breaks down (arc length ran to lambda = -4e90 at 1e-80 N and hung
+#: at 1e-159 N, whose square underflows); a zero entry is always fine.
+MIN_LOAD = 1e-50
 
 #: Largest mesh a generated finger (FinRay, JointFinRay) may have, in elements (the Rust
 #: core's cap of FinRay meshes).
@@ -193,12 +198,13 @@ def load_array(name: str, v, *, error=ModelError) -> np.ndarray:
     """:func:`real_array` for loads: also every finite entry of magnitude <= :data:`MAX_LOAD`
     (NaN/inf are left to the core, which names the node and dof)."""
     a = real_array(name, v, error=error)
-    big = np.isfinite(a) & (np.abs(a) > MAX_LOAD)
-    if big.any():
-        pos = tuple(int(i) for i in np.argwhere(big)[0]) if a.ndim else ()
+    mag = np.abs(a)
+    bad = np.isfinite(a) & ((mag > MAX_LOAD) | ((mag < MIN_LOAD) & (a != 0)))
+    if bad.any():
+        pos = tuple(int(i) for i in np.argwhere(bad)[0]) if a.ndim else ()
         raise error(
-            f"{name}[{', '.join(map(str, pos))}] = {a[pos]:g} is beyond the accepted load magnitude "
-            f"{MAX_LOAD:g} (in SI units: a units mistake?)"
+            f"{name}[{', '.join(map(str, pos))}] = {a[pos]:g} is outside the accepted load magnitudes "
+            f"[{MIN_LOAD:g}, {MAX_LOAD:g}] (or 0) in SI units: a units mistake?"
         )
     return a
 
