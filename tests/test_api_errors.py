@@ -334,8 +334,13 @@ def test_absurd_load_magnitudes_are_refused_at_once():
             call(f.point_load(4, 1e200))
     with pytest.raises(fr.ModelError, match="distributed"):
         f.model.solve(distributed=np.full((f.model.n_elements, 2), 1e160))
-    with pytest.raises(fr.ModelError, match="outside the accepted load magnitudes"):
+    with pytest.raises(fr.ModelError, match="below the accepted magnitude"):
         f.model.solve_arclength(f.point_load(4, 1e-159))  # hung: its square underflows
+    with pytest.raises(fr.ModelError, match="below the accepted magnitude"):
+        f.solve_many([(4, 1e-80)])
+    tiny_next_to_normal = f.point_load(4, 0.1)
+    tiny_next_to_normal[f.node(2), 1] = 1e-300  # harmless
+    assert f.model.solve(tiny_next_to_normal).load_factors[-1] == 1.0
     assert time.perf_counter() - t0 < 1.0
 
 

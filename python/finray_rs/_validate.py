@@ -20,7 +20,7 @@ import numpy as np
 
 from .errors import ModelError, OptionsError
 
-__all__ = ["MAX_COUNT", "MAX_PATH_VALUES", "path_budget", "MAX_LOAD", "MIN_LOAD", "MAX_MESH_ELEMENTS", "integer", "number", "boolean", "real_array", "load_array", "index_array", "finite_result"]
+__all__ = ["MAX_COUNT", "MAX_PATH_VALUES", "path_budget", "MAX_LOAD", "MIN_LOAD", "MAX_MESH_ELEMENTS", "integer", "number", "boolean", "real_array", "load_array", "load_scale", "index_array", "finite_result"]
 
 #: Largest accepted count option (increments, max_iter, max_steps, ...): far above any
 #: useful value, far below one that exhausts memory.
@@ -198,15 +198,26 @@ def load_array(name: str, v, *, error=ModelError) -> np.ndarray:
     """:func:`real_array` for loads: also every finite entry of magnitude <= :data:`MAX_LOAD`
     (NaN/inf are left to the core, which names the node and dof)."""
     a = real_array(name, v, error=error)
-    mag = np.abs(a)
-    bad = np.isfinite(a) & ((mag > MAX_LOAD) | ((mag < MIN_LOAD) & (a != 0)))
+    bad = np.isfinite(a) & (np.abs(a) > MAX_LOAD)
     if bad.any():
         pos = tuple(int(i) for i in np.argwhere(bad)[0]) if a.ndim else ()
         raise error(
-            f"{name}[{', '.join(map(str, pos))}] = {a[pos]:g} is outside the accepted load magnitudes "
-            f"[{MIN_LOAD:g}, {MAX_LOAD:g}] (or 0) in SI units: a units mistake?"
+            f"{name}[{', '.join(map(str, pos))}] = {a[pos]:g} is beyond the accepted load magnitude "
+            f"{MAX_LOAD:g} in SI units: a units mistake?"
         )
     return a
+
+
+def load_scale(name: str, *arrays, error=ModelError) -> None:
+    """Refuse a load whose every entry (over ``arrays``, e.g. nodal and distributed) is
+    zero or of magnitude below :data:`MIN_LOAD`, but not all zero: a load that small is a
+    units mistake and breaks the solvers' scaling. Tiny entries next to normal ones are fine."""
+    big = max((float(np.max(np.abs(a[np.isfinite(a)]), initial=0.0)) for a in arrays), default=0.0)
+    if 0.0 < big < MIN_LOAD:
+        raise error(
+            f"{name}: the largest load entry is {big:g}, below the accepted magnitude {MIN_LOAD:g} "
+            "in SI units (give 0 for no load): a units mistake?"
+        )
 
 
 def path_budget(name: str, count, n_dofs: int, *, error=OptionsError):

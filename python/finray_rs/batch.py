@@ -13,7 +13,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from . import _core
-from ._validate import integer, load_array, path_budget
+from ._validate import integer, load_array, load_scale, path_budget
 from .errors import ModelError
 from .model import load_control_options
 from .solution import Solution
@@ -33,6 +33,7 @@ def _loads_array(loads, n: int, k: int) -> np.ndarray:
     arr = load_array(f"load case {k}", loads)
     if arr.shape != (n, 3):
         raise ModelError(f"load case {k} must have shape ({n}, 3), got {arr.shape}")
+    load_scale(f"load case {k}", arr)
     return arr
 
 

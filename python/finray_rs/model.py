@@ -7,7 +7,7 @@ from typing import Mapping, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._validate import boolean, finite_result, index_array, integer, load_array, number, path_budget, real_array
+from ._validate import boolean, finite_result, index_array, integer, load_array, load_scale, number, path_budget, real_array
 from .errors import ModelError
 from .solution import Solution
 
@@ -244,6 +244,7 @@ class Model:
         dist = np.zeros((0, 2)) if distributed is None else load_array("distributed", distributed)
         if distributed is not None and dist.shape != (m, 2):
             raise ModelError(f"distributed must have shape ({m}, 2), got {dist.shape}")
+        load_scale("loads", loads_arr, dist)
         return loads_arr, dist
 
     def solve_arclength(self, loads=None, **options) -> Solution:
