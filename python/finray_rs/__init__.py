@@ -8,12 +8,18 @@ from ._version import __version__
 from .errors import (
     ContactError,
     ConvergenceError,
+    FinRayError,
+    FinRayWarning,
     FinrayError,
     GeometryError,
     MechanismError,
     ModelError,
+    NumericalRangeError,
     ObservabilityError,
     OptionsError,
+    PoorFitError,
+    PoorFitWarning,
+    SceneError,
 )
 from .batch import solve_batch, solve_designs, solve_load_cases
 from .finray import FinRay
@@ -42,8 +48,14 @@ __all__ = [
     "solve_load_cases",
     "solve_designs",
     "SUPPORT_TYPES",
+    "FinRayError",
     "FinrayError",
+    "FinRayWarning",
     "ModelError",
+    "SceneError",
+    "NumericalRangeError",
+    "PoorFitError",
+    "PoorFitWarning",
     "GeometryError",
     "OptionsError",
     "MechanismError",

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import ModelError
 from .tables import finger_description, force_label
 
 __all__ = ["plot_deformed", "plot_study", "describe_finger"]
@@ -82,7 +83,7 @@ def _normalize(solutions, forces):
     if forces is not None:
         forces = [float(f) for f in forces]
         if len(forces) != len(sols):
-            raise ValueError(f"{len(forces)} forces given for {len(sols)} solutions")
+            raise ModelError(f"{len(forces)} forces given for {len(sols)} solutions")
     return sols, forces
 
 
@@ -283,7 +284,7 @@ def plot_study(
 
     nodes_i = sorted(results)
     if not nodes_i:
-        raise ValueError("results is empty: nothing to plot")
+        raise ModelError("results is empty: nothing to plot")
     forces = sorted({float(f) for cells in results.values() for f in cells})
     colors = _force_colors(len(forces))
     color_of: dict[float, Any] = dict(zip(forces, colors))
