@@ -83,7 +83,7 @@ def test_rust_errors_map_onto_the_hierarchy():
         names.add(token.split('"')[0])
     assert names == {
         "ModelError", "GeometryError", "OptionsError", "MechanismError", "ConvergenceError",
-        "ObservabilityError",
+        "ObservabilityError", "ContactError",
     }
     for n in names:
         assert issubclass(getattr(fr, n), fr.FinRayError)

@@ -162,7 +162,7 @@ def test_without_matplotlib_no_plot_still_works(no_matplotlib, tmp_path, capsys)
 
 
 def test_without_matplotlib_the_plot_functions_raise_the_hint(no_matplotlib):
-    with pytest.raises(ImportError, match=r"finray_rs\[plot\]"):
+    with pytest.raises(finray_rs.MissingDependencyError, match=r"finray_rs\[plot\]"):
         finray_rs.plot(finray_rs.FinRay(elems_per_segment=1))
 
 

@@ -113,13 +113,13 @@ def test_a_newer_schema_or_another_file_is_refused(tmp_path):
     data = json.loads(path.read_text())
     data["schema_version"] = SCHEMA_VERSION + 1
     path.write_text(json.dumps(data))
-    with pytest.raises(ValueError, match="newer"):
+    with pytest.raises(fr.ResultFileError, match="newer"):
         fr.load_solution(path)
     other = tmp_path / "x.npz"
     np.savez(other, a=np.zeros(3))
-    with pytest.raises((ValueError, KeyError)):
+    with pytest.raises(fr.ResultFileError):
         fr.load_solution(other)
-    with pytest.raises(ValueError, match=".npz or .json"):
+    with pytest.raises(fr.ResultFileError, match=".npz or .json"):
         model.solve(loads).save(tmp_path / "c.txt")
 
 
@@ -130,7 +130,7 @@ def test_curve_of_any_dof(finger):
     assert np.array_equal(u, sol.states[:, finger.node(2), 0])
     _, d = sol.curve(finger.node(2), "magnitude")
     assert np.allclose(d, np.hypot(sol.states[:, finger.node(2), 0], sol.states[:, finger.node(2), 1]))
-    with pytest.raises(ValueError):
+    with pytest.raises(fr.OptionsError):
         sol.curve(0, "v")
 
 

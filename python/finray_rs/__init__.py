@@ -7,6 +7,8 @@ then ``solve`` it under loads to get the large-deformation equilibrium path as n
 from ._version import __version__
 from .errors import (
     ContactError,
+    MissingDependencyError,
+    ResultFileError,
     ConvergenceError,
     FinRayError,
     FinRayWarning,
@@ -62,6 +64,8 @@ __all__ = [
     "ConvergenceError",
     "ObservabilityError",
     "ContactError",
+    "MissingDependencyError",
+    "ResultFileError",
     "SelfContactError",
     "contact",
     "ForceEstimator",

@@ -11,7 +11,9 @@ def require_matplotlib():
     try:
         import matplotlib
     except ImportError as exc:
-        raise ImportError(PLOT_HINT) from exc
+        from .errors import MissingDependencyError
+
+        raise MissingDependencyError(PLOT_HINT) from exc
     return matplotlib
 
 

@@ -98,7 +98,8 @@ def number(
     try:
         x = float(v)
     except OverflowError:
-        raise error(f"{name} must be {kind}, got an int of {len(str(abs(int(v))))} digits") from None
+        digits = len(str(abs(int(v))))  # type: ignore[arg-type]  # an int too large for a float
+        raise error(f"{name} must be {kind}, got an int of {digits} digits") from None
     if math.isnan(x) or (math.isinf(x) and not allow_inf):
         raise error(f"{name} must be {kind}, got {x}")
     if (positive and not x > 0) or (nonnegative and not x >= 0):

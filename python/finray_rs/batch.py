@@ -15,13 +15,14 @@ import numpy as np
 from . import _core
 from ._validate import integer, load_array, load_scale, path_budget
 from .errors import ModelError
-from .model import load_control_options
+from .model import LoadControlOptions, load_control_options
 from .solution import Solution
 
 __all__ = ["solve_batch", "solve_load_cases", "solve_designs"]
 
 
-def _options(increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump, threads):
+def _options(increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump,
+             threads) -> tuple[LoadControlOptions, int | None]:
     opts = load_control_options(
         increments=increments, adaptive=adaptive, tol=tol, tol_disp=tol_disp,
         max_iter=max_iter, min_step=min_step, max_jump=max_jump,

@@ -32,6 +32,8 @@ __all__ = [
     "ConvergenceError",
     "ObservabilityError",
     "ContactError",
+    "MissingDependencyError",
+    "ResultFileError",
     "NumericalRangeError",
     "PoorFitError",
     "PoorFitWarning",
@@ -141,3 +143,13 @@ class PoorFitError(FinRayError):
 
 class PoorFitWarning(FinRayWarning):
     """Issued instead of :class:`PoorFitError` by a ForceEstimator with ``poor_fit="warn"``."""
+
+
+class MissingDependencyError(FinRayError, ImportError):
+    """An optional dependency is not installed (e.g. matplotlib for figures: install
+    ``finray_rs[plot]``). The message says what to install."""
+
+
+class ResultFileError(FinRayError, ValueError):
+    """A saved-results file that cannot be read or written: not a finray_rs file, a newer
+    schema version, or an unknown file extension."""

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence, Union
+from typing import Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -70,7 +70,11 @@ def _support_mask(supports, n: int) -> np.ndarray:
     return mask
 
 
-def load_control_options(*, increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump) -> tuple:
+LoadControlOptions = Tuple[Optional[int], bool, float, float, int, float, float]
+
+
+def load_control_options(*, increments, adaptive, tol, tol_disp, max_iter, min_step,
+                         max_jump) -> LoadControlOptions:
     """The load-control options of :meth:`Model.solve` checked for type (ranges are checked
     in Rust), as the positional tuple the core's solve bindings take after the loads:
     (increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump)."""

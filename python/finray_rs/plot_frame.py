@@ -114,7 +114,9 @@ def plot(model, solution=None, *, loads=None, ax=None, scale: float = 1.0, color
             ax.add_collection(LineCollection(segs, colors="#31688e", linewidths=1.8, zorder=3, label="deformed"))
         else:
             if color_by not in ("axial", "moment"):
-                raise ValueError(f'color_by must be None, "axial" or "moment", got {color_by!r}')
+                from .errors import OptionsError
+
+                raise OptionsError(f'color_by must be None, "axial" or "moment", got {color_by!r}')
             lf = np.asarray(m.local_forces(u), dtype=float)
             if color_by == "axial":
                 values, label, cmap = lf[:, 0], "axial force N [N]", "coolwarm"

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import _core
-from .errors import FinrayError
+from .errors import FinrayError, ModelError
 from .model import Model
 
 __all__ = ["SelfContact", "SelfContactError", "first_self_contact", "member_thickness"]
@@ -54,7 +54,7 @@ class SelfContactError(FinrayError):
 def _model(model_or_finger) -> Model:
     model = model_or_finger if isinstance(model_or_finger, Model) else getattr(model_or_finger, "model", None)
     if not isinstance(model, Model):
-        raise TypeError(f"expected a Model, FinRay or JointFinRay, got {type(model_or_finger).__name__}")
+        raise ModelError(f"expected a Model, FinRay or JointFinRay, got {type(model_or_finger).__name__}")
     return model
 
 

@@ -106,7 +106,9 @@ class Solution:
         else:
             j = {"u": 0, "w": 1, "theta": 2}.get(dof, dof)
             if j not in (0, 1, 2):
-                raise ValueError(f'dof must be "u", "w", "theta", 0, 1, 2 or "magnitude", got {dof!r}')
+                from .errors import OptionsError
+
+                raise OptionsError(f'dof must be "u", "w", "theta", 0, 1, 2 or "magnitude", got {dof!r}')
             values = states[:, node, j]
         return np.asarray(self.load_factors, dtype=float).copy(), np.array(values, dtype=float)
 

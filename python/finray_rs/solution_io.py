@@ -9,6 +9,8 @@ a newer schema is refused with a clear error instead of being misread.
 
 from __future__ import annotations
 
+from .errors import ResultFileError
+
 import json
 import os
 from pathlib import Path
@@ -64,10 +66,10 @@ def _from_fields(d: dict, path) -> tuple:
 
     fmt = str(d.get("format", ""))
     if fmt != FORMAT:
-        raise ValueError(f"{path}: not a saved finray_rs Solution (format {fmt!r})")
+        raise ResultFileError(f"{path}: not a saved finray_rs Solution (format {fmt!r})")
     version = int(d["schema_version"])
     if version > SCHEMA_VERSION:
-        raise ValueError(f"{path}: schema version {version} is newer than this finray_rs reads "
+        raise ResultFileError(f"{path}: schema version {version} is newer than this finray_rs reads "
                          f"({SCHEMA_VERSION}); upgrade finray_rs")
     cps = []
     for j in range(int(d["n_critical_points"])):
@@ -128,7 +130,7 @@ def save_solution(solution, path, model=None) -> Path:
         arrays: dict[str, Any] = {k: np.asarray(v) for k, v in fields.items()}
         np.savez_compressed(path, **arrays)
     else:
-        raise ValueError(f"{path}: use a .npz or .json file name")
+        raise ResultFileError(f"{path}: use a .npz or .json file name")
     return path
 
 

@@ -235,7 +235,7 @@ fn solve_contact<'py>(
         let surface = Surface::new(&model, skin)?;
         let mut out = Vec::with_capacity(bodies.len());
         for (kind, params, vertices, pose, motion, friction) in &bodies {
-            let verts: Vec<[f64; 2]> = rows::<2, f64>(vertices, "body vertices")
+            let verts: Vec<[f64; 2]> = rows::<2, f64>(py, vertices, "body vertices")
                 .map_err(|e| Error::InvalidInput(e.to_string()))?;
             let shape = shape(kind, params, verts)?;
             let body = Body::new(
