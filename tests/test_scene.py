@@ -106,3 +106,41 @@ def test_finray_solve_reports_a_bad_scene_with_exit_code_1(tmp_path, capsys):
     assert main(["solve", str(bad)]) == 1
     assert "finger.conection" in capsys.readouterr().err
     assert main(["solve", str(tmp_path / "missing.toml")]) == 1
+
+
+def test_a_scene_with_an_object_presses_the_finger(tmp_path):
+    """[[objects]] + [contact]: the force at each travel station equals a direct solve_contact."""
+    from finray_rs.contact import Circle, solve_contact
+    from finray_rs.scene import load_scene, solve_scene
+
+    path = tmp_path / "press.toml"
+    path.write_text(
+        'title = "press"\n[finger]\nelems_per_segment = 2\n'
+        '[[objects]]\nshape = "circle"\nradius = 0.01\nat_node = 2\n[contact]\ntravel = 0.004\nsteps = 2\n'
+    )
+    res = solve_scene(load_scene(path))[0]["contact"]
+    finger = fr.FinRay(elems_per_segment=2)
+    y = finger.nodes[finger.node(2), 1]
+    direct = solve_contact(finger, [Circle(0.01, x=-0.0005 - 0.01, y=y, motion=(1, 0))], travel=0.004, steps=2)
+    assert res["travel_m"] == pytest.approx([0.0, 0.002, 0.004])
+    at = [int(np.flatnonzero(np.isclose(direct.travel, t, rtol=0, atol=1e-15))[0]) for t in (0.0, 0.002, 0.004)]
+    assert np.allclose(np.array(res["force_N"])[:, 0], direct.force()[at], atol=1e-12)
+    assert np.all(np.array(res["force_N"])[1:, 0, 0] > 0)
+
+
+@pytest.mark.parametrize(
+    "objects, message",
+    [
+        ('[[objects]]\nshape = "blob"\n', "shape"),
+        ('[[objects]]\nshape = "circle"\nat_node = 2\n', "radius"),
+        ('[[objects]]\nshape = "circle"\nradius = 0.01\n', "position"),
+        ('[[objects]]\nshape = "circle"\nradius = 0.01\nat_node = 2\nx = 0.0\n', "not both"),
+    ],
+)
+def test_bad_objects_are_scene_errors(tmp_path, objects, message):
+    from finray_rs.scene import SceneError, load_scene
+
+    path = tmp_path / "bad.toml"
+    path.write_text('[finger]\nelems_per_segment = 2\n' + objects + '[contact]\ntravel = 0.001\n')
+    with pytest.raises(SceneError, match=message):
+        load_scene(path)

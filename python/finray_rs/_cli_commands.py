@@ -51,6 +51,15 @@ def solve_command(args: Namespace) -> int:
             print(f"  load {case['load']} ({case['iterations']} Newton iterations)")
             for node, (u, w), d in zip(case["nodes"], case["uw_m"], case["displacement_m"]):
                 print(f"    node {node}: u = {u * 1e3:+9.4f} mm  w = {w * 1e3:+9.4f} mm  |d| = {d * 1e3:8.4f} mm")
+        if "contact" in res:
+            c = res["contact"]
+            print("  objects pressed (frictionless): force each object exerts on the finger")
+            for t, forces, regions in zip(c["travel_m"], c["force_N"], c["regions_m"]):
+                cells = "  ".join(
+                    f"object {b}: F = ({f[0]:+.4f}, {f[1]:+.4f}) N, {len(r)} region(s)"
+                    for b, (f, r) in enumerate(zip(forces, regions))
+                )
+                print(f"    travel {t * 1e3:6.2f} mm  {cells}")
     if args.out:
         try:
             with open(args.out, "w") as fh:

@@ -31,6 +31,17 @@ Format (SI units; angles in degrees, keys ending in ``_deg``)::
     [accuracy]
     target = 1e-3               # relative error of the reported displacements
 
+    [[objects]]                 # rigid bodies pressed against the contact side (optional;
+    shape = "circle"            # with objects, [[loads]] may be left out): circle (radius),
+    radius = 0.010              # ellipse (a, b), box (width, height, fillet), half_plane,
+    at_node = 2                 # polygon (vertices); pose: x, y [m] or at_node = i (touching
+    motion = [1.0, 0.0]         # the skin at the height of Ci), angle_deg; motion per metre
+    friction = 0.0              # of travel (default [1, 0]: into the finger)
+
+    [contact]
+    travel = 0.025              # [m], in `steps` equal steps (default 5)
+    steps = 5
+
 Every field is validated; an error names the field (:class:`SceneError`).
 """
 
@@ -57,7 +68,15 @@ _FINGER_KEYS = {
 }
 _MEMBER_KEYS = {"contact", "back", "ribs"}
 _SOLVER_KEYS = {"increments", "adaptive", "tol", "tol_disp", "max_iter", "min_step", "max_jump"}
-_TOP_KEYS = {"title", "finger", "fingers", "loads", "solver", "output", "accuracy"}
+_TOP_KEYS = {"title", "finger", "fingers", "loads", "solver", "output", "accuracy", "objects", "contact"}
+_OBJECT_KEYS = {
+    "shape", "radius", "a", "b", "width", "height", "fillet", "vertices", "x", "y", "at_node",
+    "angle_deg", "motion", "friction",
+}
+_SHAPE_SIZES = {
+    "circle": ("radius",), "ellipse": ("a", "b"), "box": ("width", "height"), "half_plane": (),
+    "polygon": (),
+}
 
 
 @dataclass(frozen=True)
@@ -84,6 +103,46 @@ class LoadCase:
 
 
 @dataclass(frozen=True)
+class ObjectSpec:
+    """A rigid body of a scene: its shape and sizes [m], pose (x, y [m] or touching the skin
+    at junction ``at_node``), angle [rad], motion per metre of travel and friction."""
+
+    shape: str
+    sizes: dict
+    x: float | None
+    y: float | None
+    at_node: int | None
+    angle: float
+    motion: tuple[float, float]
+    friction: float
+
+    def body(self, finger: FinRay):
+        """The :mod:`finray_rs.contact` body, placed for ``finger``."""
+        from . import contact
+
+        x, y = self.x, self.y
+        if self.at_node is not None:
+            from .selfcontact import member_thickness
+
+            half = 0.5 * float(member_thickness(finger)[0])
+            y = float(finger.nodes[finger.node(self.at_node), 1])
+            reach = {"circle": self.sizes.get("radius", 0.0), "ellipse": self.sizes.get("a", 0.0),
+                     "box": 0.5 * self.sizes.get("width", 0.0)}.get(self.shape, 0.0)
+            x = -half - reach
+        pose = dict(x=x or 0.0, y=y or 0.0, angle=self.angle, motion=self.motion, friction=self.friction)
+        z = self.sizes
+        if self.shape == "circle":
+            return contact.Circle(z["radius"], **pose)
+        if self.shape == "ellipse":
+            return contact.Ellipse(z["a"], z["b"], **pose)
+        if self.shape == "box":
+            return contact.Box(z["width"], z["height"], z.get("fillet", 0.0), **pose)
+        if self.shape == "half_plane":
+            return contact.HalfPlane(**pose)
+        return contact.Polygon(z["vertices"], **pose)
+
+
+@dataclass(frozen=True)
 class Scene:
     title: str
     fingers: list[FingerSpec]
@@ -91,6 +150,9 @@ class Scene:
     solver: dict = field(default_factory=dict)
     output_nodes: list[int] | None = None
     accuracy: float | None = None
+    objects: list[ObjectSpec] = field(default_factory=list)
+    travel: float = 0.0
+    steps: int = 5
 
 
 def _fail(where: str, msg: str):
@@ -183,6 +245,41 @@ def _load(table: Any, where: str) -> LoadCase:
     return LoadCase(node=node, force=(fx, fy), moment=moment)
 
 
+def _object(table: Any, where: str) -> ObjectSpec:
+    t = _check_keys(table, _OBJECT_KEYS, where)
+    shape = t.get("shape")
+    if shape not in _SHAPE_SIZES:
+        _fail(f"{where}.shape", f"expected one of {', '.join(_SHAPE_SIZES)}, got {shape!r}")
+    sizes: dict = {}
+    for key in _SHAPE_SIZES[shape]:
+        if key not in t:
+            _fail(f"{where}.{key}", f"missing (a {shape} needs {', '.join(_SHAPE_SIZES[shape])})")
+        sizes[key] = _number(t[key], f"{where}.{key}", positive=True)
+    if shape == "box" and "fillet" in t:
+        sizes["fillet"] = _number(t["fillet"], f"{where}.fillet")
+    if shape == "polygon":
+        v = t.get("vertices")
+        if not isinstance(v, list) or len(v) < 3 or not all(isinstance(p, list) and len(p) == 2 for p in v):
+            _fail(f"{where}.vertices", "expected at least 3 [x, y] pairs in m")
+        sizes["vertices"] = [[_number(c, f"{where}.vertices[{i}]") for c in p] for i, p in enumerate(v)]
+    at_node = None
+    if "at_node" in t:
+        if "x" in t or "y" in t:
+            _fail(f"{where}.at_node", "give either x and y or at_node, not both")
+        at_node = _integer(t["at_node"], f"{where}.at_node", minimum=0)
+    x = _number(t["x"], f"{where}.x") if "x" in t else None
+    y = _number(t["y"], f"{where}.y") if "y" in t else None
+    if at_node is None and (x is None or y is None) and shape != "half_plane":
+        _fail(where, "give its position: x and y [m], or at_node = i")
+    motion = t.get("motion", [1.0, 0.0])
+    if not isinstance(motion, list) or len(motion) != 2:
+        _fail(f"{where}.motion", f"expected [dx, dy] per metre of travel, got {motion!r}")
+    mx, my = (_number(v, f"{where}.motion[{k}]") for k, v in enumerate(motion))
+    friction = _number(t.get("friction", 0.0), f"{where}.friction")
+    angle = math.radians(_number(t.get("angle_deg", 0.0), f"{where}.angle_deg"))
+    return ObjectSpec(shape, sizes, x, y, at_node, angle, (mx, my), friction)
+
+
 def parse_scene(data: dict, source: str = "scene") -> Scene:
     """Validate a scene given as a dict (the parsed TOML/JSON)."""
     _check_keys(data, _TOP_KEYS, source)
@@ -194,9 +291,18 @@ def parse_scene(data: dict, source: str = "scene") -> Scene:
         fingers = [_finger(f, f"{source}.fingers[{k}]", k) for k, f in enumerate(data["fingers"])]
     else:
         fingers = [_finger(data.get("finger", {}), f"{source}.finger", 0)]
-    loads_raw = data.get("loads")
-    if not isinstance(loads_raw, list) or not loads_raw:
-        _fail(f"{source}.loads", "expected at least one [[loads]] table")
+    objects_raw = data.get("objects", [])
+    if not isinstance(objects_raw, list):
+        _fail(f"{source}.objects", "expected an array of [[objects]] tables")
+    objects = [_object(t, f"{source}.objects[{k}]") for k, t in enumerate(objects_raw)]
+    contact = _check_keys(data.get("contact", {}), {"travel", "steps"}, f"{source}.contact")
+    if objects and "travel" not in contact:
+        _fail(f"{source}.contact.travel", "missing: how far [m] the objects move")
+    travel = _number(contact.get("travel", 0.0), f"{source}.contact.travel")
+    steps = _integer(contact.get("steps", 5), f"{source}.contact.steps", minimum=1, maximum=100_000)
+    loads_raw = data.get("loads", [] if objects else None)
+    if not isinstance(loads_raw, list) or (not loads_raw and not objects):
+        _fail(f"{source}.loads", "expected at least one [[loads]] table (or [[objects]])")
     loads = [_load(t, f"{source}.loads[{k}]") for k, t in enumerate(loads_raw)]
     solver = dict(_check_keys(data.get("solver", {}), _SOLVER_KEYS, f"{source}.solver"))
     if "increments" in solver:
@@ -228,7 +334,8 @@ def parse_scene(data: dict, source: str = "scene") -> Scene:
     title = data.get("title", Path(source).stem)
     if not isinstance(title, str):
         _fail(f"{source}.title", f"expected a string, got {title!r}")
-    return Scene(title=title, fingers=fingers, loads=loads, solver=solver, output_nodes=nodes, accuracy=accuracy)
+    return Scene(title=title, fingers=fingers, loads=loads, solver=solver, output_nodes=nodes, accuracy=accuracy,
+                 objects=objects, travel=travel, steps=steps)
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -366,6 +473,7 @@ def solve_scene(scene: Scene) -> list[dict]:
             )
             eps, estimate = adapted.counts, adapted.estimated_error
         finger, cases = _solve_finger(spec, eps, scene, report_nodes)
+        contact_result = _solve_contact(finger, scene) if scene.objects else None
         results.append(
             {
                 "name": spec.name,
@@ -388,6 +496,27 @@ def solve_scene(scene: Scene) -> list[dict]:
                     }
                     for case, sol, uw in cases
                 ],
+                **({"contact": contact_result} if contact_result is not None else {}),
             }
         )
     return results
+
+
+def _solve_contact(finger: FinRay, scene: Scene) -> dict:
+    """The objects moved by the scene's travel against ``finger`` (finray_rs.contact)."""
+    from .contact import solve_contact
+
+    for obj in scene.objects:
+        if obj.at_node is not None and obj.at_node > finger.n_crossbeams + 1:
+            raise SceneError(f"objects: at_node {obj.at_node} does not exist ({finger.n_crossbeams} ribs)")
+    bodies = [obj.body(finger) for obj in scene.objects]
+    sol = solve_contact(finger, bodies, travel=scene.travel, steps=scene.steps)
+    stations = [int(np.argmin(np.abs(sol.travel - t))) for t in np.linspace(0, scene.travel, scene.steps + 1)]
+    return {
+        "travel_m": [float(sol.travel[k]) for k in stations],
+        "force_N": [[sol.force(b)[k].tolist() for b in range(len(bodies))] for k in stations],
+        "regions_m": [[sol.regions(k, b) for b in range(len(bodies))] for k in stations],
+        "penetration_m": [float(sol.penetrations[k]) for k in stations],
+        "stable": [bool(sol.stable[k]) for k in stations],
+        "state": sol.displacements[-1].tolist(),
+    }
