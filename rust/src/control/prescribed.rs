@@ -68,7 +68,11 @@ pub fn constrained_model(model: &Model, extra: &[usize]) -> Result<Model> {
         fixed,
         releases: els.iter().map(|e| e.releases).collect(),
     };
-    Model::new(spec)
+    let mut constrained = Model::new(spec)?;
+    // The section is the whole section: the shear rigidity (Timoshenko) is carried over too.
+    let gas: Vec<f64> = els.iter().map(|e| e.section.gas).collect();
+    constrained.set_shear_rigidity(&gas)?;
+    Ok(constrained)
 }
 
 /// The result of a prescribed-displacement solve.
@@ -391,6 +395,35 @@ mod tests {
             .unwrap();
         let p = out.forces.last().unwrap()[0];
         assert!((p / (3.0 * delta) - 1.0).abs() < 1e-5, "P = {p}");
+    }
+
+    #[test]
+    fn prescribed_tip_deflection_of_a_timoshenko_cantilever_needs_the_shear_flexible_force() {
+        // Timoshenko beam theory (exact for this element under a tip force): a tip deflection
+        // δ needs P = δ / (L³/(3EI) + L/(κGA)); L = 1, EI = 1, κGA = 5 → P/δ = 1/(1/3 + 1/5).
+        let n = 5;
+        let mut model = cantilever(n);
+        model.set_shear_rigidity(&[5.0; 5]).unwrap();
+        let solver = PrescribedSolver::new(&model, &[3 * n + 1]).unwrap();
+        let delta = 1e-6;
+        let zero = vec![0.0; model.n_dofs()];
+        let out = solver
+            .solve(&[delta], &zero, &LoadControl::default())
+            .unwrap();
+        let p = out.forces.last().unwrap()[0];
+        let exact = 1.0 / (1.0 / 3.0 + 1.0 / 5.0);
+        assert!(
+            (p / delta / exact - 1.0).abs() < 1e-5,
+            "P/δ = {}",
+            p / delta
+        );
+        // and the forward solve under that force moves the tip by δ
+        let mut loads = vec![[0.0; 3]; n + 1];
+        loads[n] = [0.0, p, 0.0];
+        let fref = model.load_vector(&loads, &[]).unwrap();
+        let fwd = load::solve(&model, &fref, &LoadControl::default()).unwrap();
+        let w = fwd.states.last().unwrap()[3 * n + 1];
+        assert!((w / delta - 1.0).abs() < 1e-5, "w = {w}");
     }
 
     #[test]
