@@ -98,6 +98,37 @@ impl Pattern {
 /// Assemble the global internal force `fint` (length 3n, all dofs, so reactions can be read at
 /// the fixed ones) and, if `values` is given, the free-dof tangent into the pattern's values.
 pub fn assemble(model: &Model, state: &[f64], fint: &mut [f64], values: Option<&mut [f64]>) {
+    match values {
+        Some(values) => {
+            assemble_with_floor(model, state, fint, values);
+        }
+        None => assemble_force(model, state, fint),
+    }
+}
+
+/// Internal force only.
+fn assemble_force(model: &Model, state: &[f64], fint: &mut [f64]) {
+    fint.fill(0.0);
+    for (k, el) in model.elements().iter().enumerate() {
+        let p = model.element_dofs(k, state);
+        let q = element::internal_force(&el.geometry, &el.section, el.releases, &p);
+        let [a, b] = el.nodes;
+        for d in 0..3 {
+            fint[3 * a + d] += q[d];
+            fint[3 * b + d] += q[3 + d];
+        }
+    }
+}
+
+/// [`assemble`] with the tangent, returning the round-off scale of the internal force,
+/// `(Σ_e f_e²)^½` over the elements' [`element::roundoff_scale`] [N]: float64 evaluation of
+/// the residual at a state cannot be trusted below a small multiple of `ε` times this.
+pub fn assemble_with_floor(
+    model: &Model,
+    state: &[f64],
+    fint: &mut [f64],
+    values: &mut [f64],
+) -> f64 {
     fint.fill(0.0);
     let scatter_force = |fint: &mut [f64], nodes: [usize; 2], q: &element::Vec6| {
         for (e, &node) in nodes.iter().enumerate() {
@@ -106,34 +137,25 @@ pub fn assemble(model: &Model, state: &[f64], fint: &mut [f64], values: Option<&
             }
         }
     };
-    match values {
-        Some(values) => {
-            values.fill(0.0);
-            let slots = &model.pattern().slots;
-            for (k, el) in model.elements().iter().enumerate() {
-                let p = model.element_dofs(k, state);
-                let (q, kt) =
-                    element::force_and_tangent(&el.geometry, &el.section, el.releases, &p);
-                scatter_force(fint, el.nodes, &q);
-                let s = &slots[k];
-                for a in 0..6 {
-                    for b in 0..6 {
-                        let slot = s[6 * a + b];
-                        if slot != NO_SLOT {
-                            values[slot as usize] += kt[(a, b)];
-                        }
-                    }
+    values.fill(0.0);
+    let slots = &model.pattern().slots;
+    let mut floor2 = 0.0;
+    for (k, el) in model.elements().iter().enumerate() {
+        let p = model.element_dofs(k, state);
+        let (q, kt, f) = element::force_tangent_floor(&el.geometry, &el.section, el.releases, &p);
+        floor2 += f * f;
+        scatter_force(fint, el.nodes, &q);
+        let s = &slots[k];
+        for a in 0..6 {
+            for b in 0..6 {
+                let slot = s[6 * a + b];
+                if slot != NO_SLOT {
+                    values[slot as usize] += kt[(a, b)];
                 }
             }
         }
-        None => {
-            for (k, el) in model.elements().iter().enumerate() {
-                let p = model.element_dofs(k, state);
-                let q = element::internal_force(&el.geometry, &el.section, el.releases, &p);
-                scatter_force(fint, el.nodes, &q);
-            }
-        }
     }
+    floor2.sqrt()
 }
 
 /// The full (unconstrained, 3n×3n) tangent as a dense row-major array. For tests and small

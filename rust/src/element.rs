@@ -134,8 +134,13 @@ pub fn local_state(g: &Geometry, sec: &Section, releases: Releases, p: &[f64; 6]
     let s = dy / l;
     // L² − L0² = (2·dx0 + du)·du + (2·dy0 + dw)·dw, free of cancellation.
     let u_l = ((2.0 * g.dx0 + du) * du + (2.0 * g.dy0 + dw) * dw) / (l + g.l0);
-    let cos_alpha = g.c0 * c + g.s0 * s;
-    let sin_alpha = g.c0 * s - g.s0 * c;
+    // cos/sin of the chord rotation α = β − β0 from the displacement differences:
+    // sin α = (dx0·dw − dy0·du)/(L0·L) does not cancel for small rotations of inclined
+    // members (c0·s − s0·c would leave an absolute round-off of ε, i.e. a moment floor
+    // ε·EI/L0 that swamps tiny loads).
+    let inv = 1.0 / (g.l0 * l);
+    let cos_alpha = (g.dx0 * dx + g.dy0 * dy) * inv;
+    let sin_alpha = (g.dx0 * dw - g.dy0 * du) * inv;
     let mut theta_l = [
         local_rotation(p[2], cos_alpha, sin_alpha),
         local_rotation(p[5], cos_alpha, sin_alpha),
@@ -207,7 +212,34 @@ pub fn force_and_tangent(
     releases: Releases,
     p: &[f64; 6],
 ) -> (Vec6, Mat6) {
+    let (q, k, _) = force_tangent_floor(g, sec, releases, p);
+    (q, k)
+}
+
+/// Round-off scale of the element's internal force [N, N·m mixed like the force vector]:
+/// an upper estimate of `|δq|/ε` for a state `p` stored in float64 and the force evaluated
+/// in float64. Terms: the summation in `Bᵀq` (‖q‖₁), the axial stretch from displacement
+/// differences (`EA/L0 · max|p_u,w|`: `du = u2 − u1` carries `ε·max|u|`), and the local
+/// rotations (`6EI/L0 · (max|θ| + max|p_u,w|/L0)`, sin/cos of θ and the chord rotation),
+/// each moment also entering the end forces divided by `L`. Zero at the undeformed state and
+/// proportional to the state for small states: tiny loads get a tiny floor.
+pub fn roundoff_scale(g: &Geometry, sec: &Section, ls: &LocalState, p: &[f64; 6]) -> f64 {
+    let t = p[0].abs().max(p[1].abs()).max(p[3].abs()).max(p[4].abs());
+    let r = p[2].abs().max(p[5].abs());
+    let q1 = 2.0 * ls.n.abs() + (ls.m[0].abs() + ls.m[1].abs()) * (1.0 + 2.0 / ls.l);
+    let m_err = 6.0 * sec.ei / g.l0 * (r + t / g.l0);
+    q1 + sec.ea / g.l0 * t + m_err * (1.0 + 2.0 / ls.l)
+}
+
+/// [`force_and_tangent`] and the element's [`roundoff_scale`].
+pub fn force_tangent_floor(
+    g: &Geometry,
+    sec: &Section,
+    releases: Releases,
+    p: &[f64; 6],
+) -> (Vec6, Mat6, f64) {
     let ls = local_state(g, sec, releases, p);
+    let floor = roundoff_scale(g, sec, &ls, p);
     let q = internal_force_from_local(&ls);
     let (r, z) = r_z(ls.c, ls.s);
     let inv_l = 1.0 / ls.l;
@@ -227,7 +259,7 @@ pub fn force_and_tangent(
     k += z * z.transpose() * (ls.n * inv_l);
     let rz = r * z.transpose();
     k += (rz + rz.transpose()) * ((ls.m[0] + ls.m[1]) * inv_l * inv_l);
-    (q, k)
+    (q, k, floor)
 }
 
 /// Total rotation [rad] of an element end given its node's rotation convention: for a rigid

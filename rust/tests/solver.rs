@@ -181,3 +181,61 @@ fn default_finray_solves_and_pushes_toward_the_back_side() {
     }
     assert!(sx.abs() < 1e-8 && sy.abs() < 1e-8, "{sx} {sy}");
 }
+
+/// Cantilever of length 1 at angle `phi` to the x axis, EI = 1, EA = `ea`, `n` elements.
+fn inclined_cantilever(n: usize, ea: f64, phi: f64) -> Model {
+    let (s, c) = phi.sin_cos();
+    let nodes = (0..=n)
+        .map(|i| {
+            let t = i as f64 / n as f64;
+            [0.3 + c * t, -0.2 + s * t]
+        })
+        .collect();
+    let elements = (0..n).map(|i| [i, i + 1]).collect();
+    let mut fixed = vec![[false; 3]; n + 1];
+    fixed[0] = [true; 3];
+    Model::new(ModelSpec {
+        nodes,
+        elements,
+        e: vec![1.0; n],
+        area: vec![ea; n],
+        inertia: vec![1.0; n],
+        fixed,
+        releases: vec![],
+    })
+    .unwrap()
+}
+
+#[test]
+fn tiny_tip_loads_give_the_linear_deflection() {
+    // Linear beam theory: the tip moves P L³/(3EI) along a transverse tip load (exact at the
+    // nodes for this element); a load far below any absolute round-off floor of the internal
+    // forces (ε·EI/L0) must still give it, on horizontal and inclined members alike.
+    let n = 16;
+    for &phi in &[0.0, 0.5, PI / 2.0, 2.0] {
+        for &ea in &[1e4, 1e7] {
+            for &p in &[1e-3, 1e-12, 1e-20] {
+                let model = inclined_cantilever(n, ea, phi);
+                let (s, c) = phi.sin_cos();
+                let f = tip_load(&model, [-s * p, c * p, 0.0]);
+                let ctl = LoadControl::default();
+                let path = solve(&model, &f, &ctl).unwrap();
+                let tip = &path.states.last().unwrap()[3 * n..];
+                let along = -s * tip[0] + c * tip[1];
+                let exact = p / 3.0;
+                assert!(
+                    (along / exact - 1.0).abs() < 1e-6,
+                    "φ={phi} EA={ea} P={p}: deflection {along:e}, linear {exact:e}"
+                );
+                // the residual reached: at tol, or at the float64 floor of the axial
+                // stretch, ε·(EA/L0)·|u| / P ≈ 5e-8 for EA = 1e7 (was 7.7e-2 accepted)
+                let res = *path.residuals.last().unwrap();
+                let floor = 4.0 * f64::EPSILON * ea * n as f64 / 3.0;
+                assert!(
+                    res <= ctl.newton.tol.max(floor),
+                    "φ={phi} EA={ea} P={p}: residual {res:e}"
+                );
+            }
+        }
+    }
+}

@@ -177,17 +177,11 @@ pub fn corrector(
             let c = b.dur[i] + dlam * b.duf[i];
             corr = corr.max(c.abs() * ws.disp_weight[i]);
         }
-        // A correction at round-off level cannot improve the residual any more (its
-        // floating-point floor with very stiff members): accept it, like load control does.
-        let state_norm = ws
-            .free_dofs
-            .iter()
-            .zip(&ws.disp_weight)
-            .map(|(&g, w)| (trial[g] * w).abs())
-            .fold(0.0, f64::max);
-        let roundoff = 64.0 * f64::EPSILON * (1.0 + state_norm);
+        // A residual at its float64 floor (very stiff members) cannot improve any more:
+        // accept it there, like load control does; never a residual above both.
+        let at_floor = r <= ws.residual_floor(lambda, fref_norm);
         if it > 0
-            && (rel <= opts.tol || corr <= roundoff)
+            && (rel <= opts.tol || at_floor)
             && corr <= opts.tol_disp
             && dlam.abs() <= opts.tol_disp * lam_scale.max(f64::MIN_POSITIVE)
         {

@@ -13,15 +13,22 @@ pub mod displacement;
 pub mod load;
 pub mod prescribed;
 
-use crate::assembly::assemble;
+use crate::assembly::assemble_with_floor;
 use crate::error::{dof_name, Error};
 use crate::linalg::{FactorError, Factorization, Inertia};
 use crate::model::{Model, NOT_FREE};
 
+/// A residual below `ROUNDOFF_FACTOR · ε · (f_roundoff + |λ|·‖F‖)` is at its float64
+/// floor (see [`crate::assembly::assemble_with_floor`] for `f_roundoff`, the round-off scale
+/// of the internal force): the state is accepted there even above `tol`, and the residual
+/// reached is reported with it.
+pub const ROUNDOFF_FACTOR: f64 = 4.0;
+
 /// Tolerances of the equilibrium iterations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NewtonOptions {
-    /// relative residual: `‖R_free‖ ≤ tol · scale`, scale = max(‖λF‖, ‖F‖, ‖reactions‖)
+    /// relative residual: `‖R_free‖ ≤ tol · scale`, scale = max(‖λF‖, ‖F‖, ‖reactions‖), or
+    /// `‖R_free‖` at its round-off floor ([`ROUNDOFF_FACTOR`]); never a residual above both
     pub tol: f64,
     /// the correction the next iteration would make (translations / model size, rotations in
     /// rad), max-norm, must be below this
@@ -175,6 +182,8 @@ pub struct Workspace<'m> {
     pub disp_weight: Vec<f64>,
     /// is `fint`/`values` the assembly of the current trial state?
     pub assembled: bool,
+    /// round-off scale of `fint` at the assembled state [N] (see [`assemble_with_floor`])
+    pub fint_roundoff: f64,
     pub n_factorizations: usize,
     /// inertia of the last successful factorization
     pub last_inertia: Option<Inertia>,
@@ -204,6 +213,7 @@ impl<'m> Workspace<'m> {
             free_dofs,
             disp_weight,
             assembled: false,
+            fint_roundoff: 0.0,
             n_factorizations: 0,
             last_inertia: None,
         }
@@ -212,9 +222,17 @@ impl<'m> Workspace<'m> {
     /// Assemble internal force and tangent at `state` unless already done.
     pub fn assemble(&mut self, state: &[f64]) {
         if !self.assembled {
-            assemble(self.model, state, &mut self.fint, Some(&mut self.values));
+            self.fint_roundoff =
+                assemble_with_floor(self.model, state, &mut self.fint, &mut self.values);
             self.assembled = true;
         }
+    }
+
+    /// The float64 floor of `‖R_free‖` [N] at the assembled state and load factor `lambda`:
+    /// `ROUNDOFF_FACTOR · ε · (f_roundoff + |λ|·‖F‖)`. It vanishes with the state and the
+    /// load together, so a tiny load is not accepted far from its equilibrium.
+    pub fn residual_floor(&self, lambda: f64, fref_norm: f64) -> f64 {
+        ROUNDOFF_FACTOR * f64::EPSILON * (self.fint_roundoff + lambda.abs() * fref_norm)
     }
 
     /// Free-dof residual `R = F_int − λ F` into `self.residual`; returns (‖R‖, scale).
@@ -295,8 +313,10 @@ impl<'m> Workspace<'m> {
 }
 
 /// Equilibrium iterations at the fixed load factor `lambda`, starting from `state` (updated in
-/// place). Converged when the relative residual is below `tol` and the next correction (taken
-/// with the last factorization, so it costs one triangular solve) is below `tol_disp`.
+/// place). Converged when the next correction (taken with the last factorization, so it
+/// costs one triangular solve) is below `tol_disp` and the residual is below `tol` relative
+/// to the load scale, or at its round-off floor ([`Workspace::residual_floor`]). A residual
+/// above both is never accepted, whatever the size of the correction.
 pub fn newton_fixed_load(
     ws: &mut Workspace,
     state: &mut [f64],
@@ -308,15 +328,6 @@ pub fn newton_fixed_load(
     let mut first_residual = f64::NAN;
     let mut start_inertia = None;
     let mut first_correction = 0.0;
-    // A correction this small changes the state only at round-off level: the residual then
-    // sits at its floating-point floor (stiff, slender members) and cannot improve.
-    let state_norm = |state: &[f64], ws: &Workspace| -> f64 {
-        ws.free_dofs
-            .iter()
-            .zip(&ws.disp_weight)
-            .map(|(&g, w)| (state[g] * w).abs())
-            .fold(0.0, f64::max)
-    };
     for it in 0..=opts.max_iter {
         ws.assemble(state);
         let (r, scale) = ws.residual(lambda, fref, fref_norm);
@@ -324,20 +335,20 @@ pub fn newton_fixed_load(
         if !rel.is_finite() {
             return Err(StepFailure::NotFinite);
         }
+        let at_floor = r <= ws.residual_floor(lambda, fref_norm);
         let converged = |it: usize| StepStats {
             iterations: it,
             residual: rel,
             start_inertia,
             first_correction,
         };
-        if rel <= opts.tol && it == 0 {
+        if it == 0 && (rel <= opts.tol || r == 0.0) {
             return Ok(converged(0));
         }
         if it > 0 {
             // The correction the next iteration would make, with the last factorization.
-            let roundoff = 64.0 * f64::EPSILON * (1.0 + state_norm(state, ws));
             match ws.correction() {
-                Some(next) if next <= opts.tol_disp && (rel <= opts.tol || next <= roundoff) => {
+                Some(next) if next <= opts.tol_disp && (rel <= opts.tol || at_floor) => {
                     return Ok(converged(it))
                 }
                 Some(_) => {}
