@@ -625,3 +625,83 @@ fn roorda_frame_buckles_at_its_exact_load_and_follows_the_falling_branch() {
         assert!((2.8..3.4).contains(&(w[0] / w[1])), "drops {drops:?}");
     }
 }
+
+#[test]
+fn max_load_factor_below_a_crossed_bifurcation_lands_on_the_straight_column() {
+    // Perfect column, critical load π²/4 ≈ 2.467 (n = 16: 2.4684). Asked for λmax below it
+    // with a first step that jumps past it: the returned end is λmax on the primary
+    // (straight, stable) path, where the closed form is u_tip = −λ L/EA, w_tip = 0.
+    let n = 16;
+    let m = column(n);
+    let f = point_load(&m, n, [-1.0, 0.0, 0.0]);
+    for lmax in [2.0, 2.2, 2.4, 2.46] {
+        let ctl = ArcLengthControl {
+            initial_load_step: 1.75,
+            max_load_factor: lmax,
+            ..Default::default()
+        };
+        let t = arclength::solve(&m, &f, &ctl).unwrap();
+        assert_eq!(t.stop, Some(StopReason::MaxLoadFactor));
+        let last = t.path.states.last().unwrap();
+        let lam = *t.path.load_factors.last().unwrap();
+        assert_eq!(lam, lmax, "λ = {lam}");
+        assert_eq!(*t.path.negative_pivots.last().unwrap(), Some(0));
+        assert!(t.critical.is_empty(), "{:?}", t.critical.len());
+        assert!(
+            (last[3 * n] + lmax / 1e7).abs() < 1e-12,
+            "u {}",
+            last[3 * n]
+        );
+        assert!(last[3 * n + 1].abs() < 1e-9, "w {}", last[3 * n + 1]);
+        for l in &t.path.load_factors {
+            assert!(*l <= lmax);
+        }
+    }
+}
+
+#[test]
+fn max_load_factor_below_a_limit_point_is_not_overshot() {
+    // Lee's frame (limit 1.8557 for the rod; n = 2 and 4 per 24: 1.866 / 1.858) asked for
+    // 1.855, and the 215° arch (n = 40: limit 901.3) asked for 900, with first steps that
+    // jump past the limit: the path ends at λmax on the stable primary path, no critical
+    // point reported (it lies beyond λmax). Before: 1.8643 / 1.8659 / 1.8585 on the unstable
+    // branch, or 1.855 again after two critical points; the arch 901.13.
+    let mut cases = vec![];
+    for n in [2usize, 4] {
+        for step in [0.05, 0.1, 0.2, 1.0] {
+            let (m, ln) = lee_frame(n);
+            let f = point_load(&m, ln, [0.0, -1.0, 0.0]);
+            cases.push((m, f, 1.855, step));
+        }
+    }
+    let (am, crown) = arch(
+        100.0,
+        107.5f64.to_radians(),
+        40,
+        1e6,
+        100.0,
+        1.0,
+        CLAMP,
+        PIN,
+    );
+    let af = point_load(&am, crown, [0.0, -1.0, 0.0]);
+    cases.push((am, af, 900.0, 300.0));
+    for (model, load, lmax, step) in &cases {
+        let ctl = ArcLengthControl {
+            initial_load_step: *step,
+            max_load_factor: *lmax,
+            max_steps: 600,
+            ..Default::default()
+        };
+        let t = arclength::solve(model, load, &ctl).unwrap();
+        let what = format!("λmax {lmax}, step {step}");
+        assert_eq!(t.stop, Some(StopReason::MaxLoadFactor), "{what}");
+        assert_eq!(*t.path.load_factors.last().unwrap(), *lmax, "{what}");
+        assert!(t.path.load_factors.iter().all(|l| l <= lmax), "{what}");
+        assert!(t.critical.is_empty(), "{what}");
+        assert!(
+            t.path.negative_pivots.iter().all(|n| *n == Some(0)),
+            "{what}"
+        );
+    }
+}

@@ -410,7 +410,7 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
             })
         };
         factorized = true;
-        if let Some(cp) = watch.check(
+        let located = watch.check(
             &mut ws,
             &mut b,
             &start,
@@ -421,16 +421,31 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
             fref,
             fref_norm,
             &ctl.newton,
-        ) {
-            trace.critical.push(cp);
+        );
+        if located.is_some() {
             factorized = false;
         }
-        // Landing exactly on the maximum load factor.
+        // Landing exactly on the maximum load factor. The step reached it if its end or its
+        // critical point (a load maximum inside the step) is at or above it; when the
+        // critical point is at or above λmax, λmax comes first on the path and the landing
+        // must keep the inertia of the step's start (the primary path, before the point).
         let mut new_lambda = conv.lambda;
         let mut iterations = conv.iterations;
         let mut residual = conv.residual;
-        let crossed_max = conv.lambda >= ctl.max_load_factor && lambda < ctl.max_load_factor;
+        let lambda_top = located
+            .as_ref()
+            .map_or(conv.lambda, |cp| cp.load_factor.max(conv.lambda));
+        let crossed_max = lambda < ctl.max_load_factor && lambda_top >= ctl.max_load_factor;
+        let mut keep_critical = located.is_some();
         if crossed_max {
+            let before_critical = located
+                .as_ref()
+                .is_some_and(|cp| cp.load_factor >= ctl.max_load_factor);
+            let want = if before_critical {
+                watch.negative()
+            } else {
+                new_neg
+            };
             let start = StepStart {
                 state: &state,
                 lambda,
@@ -439,7 +454,7 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
             };
             let mut land = state.clone();
             let c = LoadTarget(ctl.max_load_factor - lambda);
-            if let Ok(l) = corrector(
+            let landed = corrector(
                 &mut ws,
                 &mut b,
                 &start,
@@ -448,15 +463,46 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
                 fref_norm,
                 &c,
                 &ctl.newton,
-            ) {
-                if l.inertia.negative == new_neg {
+            );
+            factorized = false;
+            match landed {
+                Ok(l) if l.inertia.negative == want => {
                     trial.copy_from_slice(&land);
                     new_lambda = l.lambda;
                     iterations += l.iterations;
                     residual = l.residual;
+                    if before_critical {
+                        // the critical point lies beyond the returned path's end
+                        keep_critical = false;
+                        watch.set_end(&mut ws, want);
+                    }
+                }
+                other => {
+                    // Never return a state past λmax or off the path: cut and retry.
+                    trace.path.n_cuts += 1;
+                    ds *= 0.5;
+                    if ds < ds_min {
+                        let seen = match other {
+                            Ok(l) => format!(
+                                "it converged with {} negative eigenvalue(s), expected {want}",
+                                l.inertia.negative
+                            ),
+                            Err(why) => why.to_string(),
+                        };
+                        let msg = format!(
+                            "arc-length step from λ = {lambda:.6} could not land on max_load_factor = {}: {seen}; the arc length was cut to {ds:.2e} (minimum {ds_min:.2e})",
+                            ctl.max_load_factor
+                        );
+                        return Err(fail(Error::Convergence(msg), trace, &mut ws, lambda, fref));
+                    }
+                    continue;
                 }
             }
-            factorized = false;
+        }
+        if keep_critical {
+            if let Some(cp) = located {
+                trace.critical.push(cp);
+            }
         }
         trace.path.n_iterations += iterations;
         std::mem::swap(&mut state, &mut trial);

@@ -238,6 +238,16 @@ impl CriticalWatch {
         ))
     }
 
+    /// The end of the step last checked was replaced (a landing re-solve) by a state with
+    /// `negative` negative pivots whose tangent `ws` has just factorized.
+    pub fn set_end(&mut self, ws: &mut Workspace, negative: usize) {
+        self.next_negative = negative;
+        if self.opts.detect {
+            self.next_mode.copy_from_slice(&self.mode);
+            self.next_mu = smallest_eigenpair(ws, &mut self.next_mode, &mut self.scratch);
+        }
+    }
+
     /// The step last checked is accepted: its end becomes the last accepted state.
     pub fn commit(&mut self) {
         self.negative = self.next_negative;
