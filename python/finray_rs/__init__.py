@@ -7,12 +7,14 @@ then ``solve`` it under loads to get the large-deformation equilibrium path as n
 from ._core import __version__
 from .errors import (
     ConvergenceError,
+    CriticalPointError,
     FinrayError,
     GeometryError,
     MechanismError,
     ModelError,
     ObservabilityError,
     OptionsError,
+    WorkLimitError,
 )
 from .batch import solve_batch, solve_designs, solve_load_cases
 from .finray import FinRay
@@ -41,6 +43,8 @@ __all__ = [
     "OptionsError",
     "MechanismError",
     "ConvergenceError",
+    "CriticalPointError",
+    "WorkLimitError",
     "ObservabilityError",
     "ForceEstimator",
     "solve_prescribed",

@@ -9,6 +9,8 @@ __all__ = [
     "OptionsError",
     "MechanismError",
     "ConvergenceError",
+    "CriticalPointError",
+    "WorkLimitError",
     "ObservabilityError",
 ]
 
@@ -55,6 +57,19 @@ class ConvergenceError(FinrayError):
         from .solution import Solution
 
         self.solution = Solution._from_dict(partial) if isinstance(partial, dict) else partial
+
+
+class CriticalPointError(ConvergenceError):
+    """Load (or displacement) control crossed a critical point: the step that reached the
+    requested load changed the number of negative tangent eigenvalues (a limit point or a
+    bifurcation) or jumped off the path, even after cutting it down. The state past it is
+    not returned; ``.solution`` keeps the converged path up to it. Use
+    ``solve_arclength`` (and ``switch_branch``) to go on."""
+
+
+class WorkLimitError(ConvergenceError):
+    """A work limit was reached (stored states, total Newton iterations); ``.solution``
+    keeps what converged."""
 
 
 class ObservabilityError(FinrayError):

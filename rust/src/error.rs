@@ -38,6 +38,20 @@ pub enum Error {
     #[error("no convergence: {0}")]
     Convergence(String),
 
+    /// A load- or displacement-controlled step crossed a critical point (the number of
+    /// negative tangent eigenvalues changed) or jumped off the path, and cutting it down did
+    /// not avoid that: the state past it is not returned.
+    #[error("critical point: {0}")]
+    CriticalPoint(String),
+
+    /// A work limit (stored states, total Newton iterations) was reached.
+    #[error("work limit: {0}")]
+    Budget(String),
+
+    /// The caller's interrupt hook asked to stop (Ctrl-C from Python).
+    #[error("interrupted")]
+    Interrupted,
+
     /// The observations cannot determine the unknown loads (a rank-deficient or
     /// ill-conditioned least-squares problem, or fewer observations than unknowns).
     #[error("unobservable: {0}")]

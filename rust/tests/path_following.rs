@@ -292,12 +292,23 @@ fn shallow_arch_bifurcates_before_its_limit_point() {
         bif.push(c1.load_factor);
         lim.push(c2.load_factor);
         if n == 40 {
-            // Load control to a load between the two passes the bifurcation unnoticed
-            // (it converges on the symmetric branch), except for the pivot count.
+            // Load control to a load between the two used to pass the bifurcation unnoticed
+            // (converging on the unstable symmetric branch, one negative eigenvalue). Now it
+            // stops at the bifurcation with a named error, the stable path kept: its last
+            // state lies just below the located bifurcation load, within the cut step.
             let target = 0.5 * (c1.load_factor + c2.load_factor);
             let fl: Vec<f64> = f.iter().map(|v| v * target).collect();
-            let p = load::solve(&m, &fl, &LoadControl::default()).unwrap();
-            assert_eq!(*p.negative_pivots.last().unwrap(), Some(1));
+            let ctl = LoadControl::default();
+            let err = load::solve(&m, &fl, &ctl).unwrap_err();
+            assert!(
+                matches!(err.error, Error::CriticalPoint(_)),
+                "{}",
+                err.error
+            );
+            let last = *err.path.load_factors.last().unwrap() * target;
+            assert!(last < c1.load_factor, "{last} vs {}", c1.load_factor);
+            assert!(c1.load_factor - last < 4.0 * ctl.min_step * target);
+            assert!(err.path.negative_pivots.iter().all(|k| *k == Some(0)));
         }
     }
     println!("shallow arch bifurcation loads (n = 20, 40, 80): {bif:?}, limits {lim:?}");

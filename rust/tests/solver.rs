@@ -5,6 +5,8 @@ use finray_rs::finray::{self, FinRayParams};
 use finray_rs::{Error, Model, ModelSpec};
 use std::f64::consts::PI;
 
+mod common;
+
 /// Cantilever along +x, L = 1, EI = 1, EA = `ea`, clamped at node 0, `n` elements.
 fn cantilever(n: usize, ea: f64) -> Model {
     let nodes = (0..=n).map(|i| [i as f64 / n as f64, 0.0]).collect();
@@ -236,6 +238,169 @@ fn tiny_tip_loads_give_the_linear_deflection() {
                     "φ={phi} EA={ea} P={p}: residual {res:e}"
                 );
             }
+        }
+    }
+}
+
+/// The perfect cantilever column's elastica at P L²/EI = `lam` (> π²/4): tip deflection δ/L =
+/// 2k/K(k) with K(k)² = lam (Timoshenko & Gere §2.7), k by bisection.
+fn elastica_deflection(lam: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0f64, 1.0 - 1e-15);
+    for _ in 0..200 {
+        let k = 0.5 * (lo + hi);
+        let (kk, _) = common::ellip_ke(k);
+        if kk * kk < lam {
+            lo = k;
+        } else {
+            hi = k;
+        }
+    }
+    let k = 0.5 * (lo + hi);
+    2.0 * k / common::ellip_ke(k).0
+}
+
+#[test]
+fn load_control_past_the_bifurcation_of_an_imperfect_column_stays_on_the_stable_branch() {
+    // Imperfection: a lateral tip force 1e-3 · P. In one requested increment at 1.5 and 2
+    // Pcr (Pcr = π²/4) Newton used to converge to the complementary, unstable branch
+    // (δ/L = −0.0024, one negative eigenvalue). Now the step is cut and the stable branch
+    // followed: δ/L within 1 % of the perfect elastica, no negative eigenvalue anywhere; with
+    // fixed steps the solve raises instead.
+    let n = 32;
+    let model = common::column(n);
+    for ratio in [1.5, 2.0] {
+        let p = ratio * PI * PI / 4.0;
+        let f = tip_load(&model, [-p, 1e-3 * p, 0.0]);
+        let ctl = LoadControl {
+            increments: Some(1),
+            ..Default::default()
+        };
+        let path = solve(&model, &f, &ctl).unwrap();
+        let w = path.states.last().unwrap()[3 * n + 1];
+        let exact = elastica_deflection(p);
+        assert!(
+            (w / exact - 1.0).abs() < 1e-2,
+            "P/Pcr = {ratio}: δ/L = {w}, elastica {exact}"
+        );
+        assert!(path.negative_pivots.iter().all(|k| *k == Some(0)));
+        let fixed = LoadControl {
+            adaptive: false,
+            ..ctl
+        };
+        let err = solve(&model, &f, &fixed).unwrap_err();
+        assert!(
+            matches!(err.error, Error::CriticalPoint(_) | Error::Convergence(_)),
+            "{}",
+            err.error
+        );
+        assert_eq!(err.path.states.len(), 1);
+    }
+}
+
+#[test]
+fn one_fixed_step_to_a_full_turn_raises_instead_of_returning_whole_turns_off() {
+    // End moment M L/EI = 2π in one fixed step used to return θ_tip = 4π; a tip load
+    // PL²/EI = 20 rotations off by whole turns. Now a fixed step whose tangent predictor is
+    // beyond max_predictor raises; the adaptive solve gives the exact polygon (tip back at
+    // the root, θ_tip = 2π).
+    for n in [4usize, 8, 16, 32] {
+        let model = cantilever(n, 1e7);
+        for load in [[0.0, 0.0, 2.0 * PI], [0.0, -20.0, 0.0], [0.0, -50.0, 0.0]] {
+            let ctl = LoadControl {
+                increments: Some(1),
+                adaptive: false,
+                ..Default::default()
+            };
+            let f = tip_load(&model, load);
+            match solve(&model, &f, &ctl) {
+                Err(err) => {
+                    assert!(matches!(err.error, Error::Convergence(_)), "{}", err.error);
+                    assert_eq!(err.path.states.len(), 1);
+                }
+                Ok(p) => panic!(
+                    "n = {n}, {load:?}: returned θ_tip = {}",
+                    p.states[1][3 * n + 2]
+                ),
+            }
+        }
+    }
+    let n = 16;
+    let model = cantilever(n, 1e7);
+    let moment = tip_load(&model, [0.0, 0.0, 2.0 * PI]);
+    let ctl = LoadControl {
+        increments: Some(1),
+        ..Default::default()
+    };
+    let path = solve(&model, &moment, &ctl).unwrap();
+    let tip = &path.states.last().unwrap()[3 * n..];
+    assert!(
+        (tip[0] + 1.0).abs() < 1e-9 && tip[1].abs() < 1e-9,
+        "{tip:?}"
+    );
+    assert!((tip[2] - 2.0 * PI).abs() < 1e-9, "θ = {}", tip[2]);
+}
+
+#[test]
+fn a_failed_solve_reports_the_stored_negative_count_of_every_state() {
+    // The partial path of a failed solve used to store −1 ("not computed") at its last
+    // state while the message said 0: now every state has its count, and the message the
+    // same number.
+    let (l, h) = (1.0, 0.1);
+    let model = Model::new(ModelSpec {
+        nodes: vec![[-l, 0.0], [0.0, h], [l, 0.0]],
+        elements: vec![[0, 1], [1, 2]],
+        e: vec![1.0; 2],
+        area: vec![1.0; 2],
+        inertia: vec![1e-7; 2],
+        fixed: vec![[true; 3], [false; 3], [true; 3]],
+        releases: vec![],
+    })
+    .unwrap();
+    let f = model
+        .load_vector(&[[0.0; 3], [0.0, -0.01, 0.0], [0.0; 3]], &[])
+        .unwrap();
+    let err = solve(&model, &f, &LoadControl::default()).unwrap_err();
+    assert!(err.path.negative_pivots.iter().all(|k| k.is_some()));
+    let last = err.path.negative_pivots.last().unwrap().unwrap();
+    let msg = err.error.to_string();
+    assert!(
+        msg.contains(&format!("has {last} negative tangent eigenvalue")),
+        "{msg}"
+    );
+}
+
+#[test]
+fn work_is_bounded_by_named_errors() {
+    let model = cantilever(8, 1e4);
+    let f = tip_load(&model, [0.0, -1.0, 0.0]);
+    // 10⁹ increments would store 10⁹ states: refused before any work.
+    let huge = LoadControl {
+        increments: Some(1_000_000_000),
+        ..Default::default()
+    };
+    let err = solve(&model, &f, &huge).unwrap_err();
+    assert!(matches!(err.error, Error::Budget(_)), "{}", err.error);
+    // max_iter = 1 converges only tiny steps: the solve ends in a named error with at most
+    // max_states states, instead of running away.
+    let crawl = LoadControl {
+        increments: None,
+        max_states: 2_000,
+        newton: finray_rs::control::NewtonOptions {
+            max_iter: 1,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let strong = tip_load(&model, [0.0, -5.0, 0.0]);
+    match solve(&model, &strong, &crawl) {
+        Ok(p) => assert!(p.states.len() <= 2_000),
+        Err(e) => {
+            assert!(
+                matches!(e.error, Error::Budget(_) | Error::Convergence(_)),
+                "{}",
+                e.error
+            );
+            assert!(e.path.states.len() <= 2_000);
         }
     }
 }

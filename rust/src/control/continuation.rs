@@ -147,6 +147,9 @@ pub fn corrector(
         if !rel.is_finite() {
             return Err(Newton(StepFailure::NotFinite));
         }
+        if let Err(why) = ws.count_iteration() {
+            return Err(Newton(why));
+        }
         let inertia = if reuse {
             ws.last_inertia.unwrap_or_default()
         } else {

@@ -4,7 +4,10 @@
 //! count sets the largest step and the output grid (every `k/increments` is a recorded state);
 //! it is never a cause of failure.
 
-use super::{newton_fixed_load, Failure, NewtonOptions, Path, SolveResult, StepFailure, Workspace};
+use super::critical::smallest_eigenpair;
+use super::{
+    newton_fixed_load, Failure, NewtonOptions, Path, SolveResult, StepFailure, StepStats, Workspace,
+};
 use crate::error::Error;
 use crate::linalg::FactorError;
 use crate::model::Model;
@@ -24,13 +27,20 @@ pub struct LoadControl {
     /// predictor's is rejected and cut: on a smooth path the ratio tends to 1 as steps shrink,
     /// across a limit point it does not
     pub max_jump: f64,
-    /// adaptive steps only: a step whose tangent predictor (first Newton correction,
-    /// weighted max-norm: translations / model size, rotations in rad) exceeds this is cut
-    /// before Newton can wander to a remote equilibrium (e.g. a cantilever at PL²/EI = 10
-    /// in one step would otherwise converge to a looped configuration)
+    /// a step whose tangent predictor (first Newton correction, weighted max-norm:
+    /// translations / model size, rotations in rad) exceeds this is cut (adaptive) or ends
+    /// the solve (fixed steps) before Newton can wander to a remote equilibrium (e.g. a
+    /// cantilever at PL²/EI = 10 in one step would otherwise converge to a looped
+    /// configuration, an end moment of one turn to θ = 4π)
     pub max_predictor: f64,
+    /// at most this many states are stored (the initial one included); a solve that would
+    /// need more ends in [`Error::Budget`] with what converged
+    pub max_states: usize,
     pub newton: NewtonOptions,
 }
+
+/// Default of [`LoadControl::max_states`].
+pub const DEFAULT_MAX_STATES: usize = 100_000;
 
 impl Default for LoadControl {
     fn default() -> Self {
@@ -41,6 +51,7 @@ impl Default for LoadControl {
             fast_iterations: 4,
             max_jump: 3.0,
             max_predictor: 1.0,
+            max_states: DEFAULT_MAX_STATES,
             newton: NewtonOptions::default(),
         }
     }
@@ -51,6 +62,21 @@ impl LoadControl {
         self.newton.validate()?;
         if self.increments == Some(0) {
             return Err(Error::InvalidOption("increments must be at least 1".into()));
+        }
+        if self.max_states < 2 {
+            return Err(Error::InvalidOption(format!(
+                "max_states must be at least 2, got {}",
+                self.max_states
+            )));
+        }
+        if let Some(n) = self.increments {
+            if n >= self.max_states {
+                return Err(Error::Budget(format!(
+                    "increments = {n} would store {} states, more than max_states = {}",
+                    n.saturating_add(1),
+                    self.max_states
+                )));
+            }
         }
         if !(self.max_jump > 1.0) {
             return Err(Error::InvalidOption(format!(
@@ -96,8 +122,110 @@ fn fail(error: Error, mut path: Path, ws: &Workspace) -> Box<Failure> {
     Box::new(Failure { error, path })
 }
 
+/// The weighted max-norm of `trial − state` over the free dofs (translations / model size,
+/// rotations in rad).
+fn change_norm(ws: &Workspace, state: &[f64], trial: &[f64]) -> f64 {
+    ws.free_dofs
+        .iter()
+        .zip(&ws.disp_weight)
+        .map(|(&g, w)| ((trial[g] - state[g]) * w).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The path tests of a converged step from `state` to `trial` (`ws` holds the assembly of
+/// `trial`): its tangent predictor within `max_predictor`, its change within `max_jump`
+/// times the predictor, and the negative eigenvalues of the tangent at `trial` (factorized
+/// here, so the next step reuses it) equal to `negative` at `state`. Returns the count.
+fn check_step(
+    ws: &mut Workspace,
+    ctl: &LoadControl,
+    stats: &StepStats,
+    state: &[f64],
+    trial: &[f64],
+    negative: usize,
+) -> Result<usize, StepFailure> {
+    if stats.first_correction > ctl.max_predictor {
+        return Err(StepFailure::TooLarge {
+            predictor: stats.first_correction,
+        });
+    }
+    let ratio = change_norm(ws, state, trial) / stats.first_correction;
+    if stats.first_correction > 0.0 && ratio > ctl.max_jump {
+        return Err(StepFailure::Jumped { ratio });
+    }
+    let after = match ws.factorize_if_needed() {
+        Ok(inertia) => inertia.negative,
+        Err(FactorError::Singular { free_dof, .. }) => {
+            return Err(StepFailure::Singular { free_dof })
+        }
+        Err(FactorError::NotFinite) => return Err(StepFailure::NotFinite),
+    };
+    if after != negative {
+        return Err(StepFailure::InertiaChanged {
+            before: negative,
+            after,
+        });
+    }
+    Ok(after)
+}
+
+/// What the failure message says about the last converged `state` beyond the failed step:
+/// the residual history of the last attempt, whether the tangent there is nearly singular
+/// (the sign of a limit point) compared with the undeformed one, and a units hint for a
+/// model far larger than a finger.
+pub(crate) fn diagnosis(ws: &mut Workspace, state: &[f64]) -> String {
+    let history: Vec<String> = ws.history.iter().map(|r| format!("{r:.1e}")).collect();
+    let mut out = format!(
+        " Relative residuals of the last attempt: [{}].",
+        history.join(", ")
+    );
+    let nf = ws.free_dofs.len();
+    let (mut x, mut y) = (vec![0.0; nf], vec![0.0; nf]);
+    let mut smallest = |ws: &mut Workspace, s: &[f64]| -> Option<f64> {
+        ws.assembled = false;
+        ws.assemble(s);
+        ws.factorize().ok()?;
+        x.fill(0.0);
+        Some(smallest_eigenpair(ws, &mut x, &mut y).abs())
+    };
+    let zero = vec![0.0; state.len()];
+    if let (Some(mu0), Some(mu)) = (smallest(ws, &zero), smallest(ws, state)) {
+        let ratio = mu / mu0;
+        if ratio < 1e-2 {
+            out += &format!(
+                " The tangent at the last converged state is nearly singular (smallest \
+                 eigenvalue {ratio:.1e} of the undeformed one): most likely a limit point (a \
+                 load maximum) is near, which load control cannot pass: use arc-length or \
+                 displacement control, or a smaller load."
+            );
+        } else {
+            out += &format!(
+                " The tangent at the last converged state is far from singular (smallest \
+                 eigenvalue {ratio:.2} of the undeformed one): no sign of a limit point; the \
+                 load step may be too large for Newton (try more increments, a larger max_iter \
+                 or arc-length control)."
+            );
+        }
+    }
+    ws.assembled = false;
+    let size = ws.model.size();
+    if size > 10.0 {
+        out += &format!(
+            " Note: the model is {size:.3} m across; finray_rs works in SI units (m, N, Pa): \
+             a geometry given in millimetres is 1000 times too large."
+        );
+    }
+    out
+}
+
 /// Solve `F_int(u) = λ F` for λ from 0 to 1 from the undeformed state.
 /// `fref` is the total reference load (3n, from [`Model::load_vector`]).
+///
+/// Every returned state passed the step tests of [`check_step`]: in particular its tangent
+/// has as many negative eigenvalues as the undeformed structure's. A step that fails them
+/// is cut (adaptive) and retried from the last accepted state exactly like a fresh step;
+/// when it cannot be cut any more the solve ends in [`Error::CriticalPoint`] (the count
+/// changed or the step jumped) or [`Error::Convergence`], with the converged path.
 pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
     let mut path = Path::default();
     if let Err(e) = ctl.validate().and_then(|_| {
@@ -121,8 +249,8 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
 
     // The undeformed structure must not be a mechanism.
     ws.assemble(&state);
-    match ws.factorize() {
-        Ok(inertia) => path.negative_pivots[0] = Some(inertia.negative),
+    let mut negative = match ws.factorize() {
+        Ok(inertia) => inertia.negative,
         Err(FactorError::Singular { free_dof, ratio }) => {
             let detail = format!(
                 "the tangent stiffness of the undeformed structure is singular (pivot ratio {ratio:.1e}); add supports or connect the free part"
@@ -136,7 +264,8 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
                 &ws,
             ))
         }
-    }
+    };
+    path.negative_pivots[0] = Some(negative);
 
     let grid = ctl.increments.map(|n| n as f64);
     let max_step = grid.map_or(1.0, |n| 1.0 / n);
@@ -144,43 +273,45 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
     let mut lambda = 0.0f64;
     const EPS: f64 = 1e-12;
     while lambda < 1.0 - EPS {
+        if path.states.len() >= ctl.max_states {
+            let msg = format!(
+                "load control stored max_states = {} states and reached only λ = {lambda:.6} (steps of {step:.2e})",
+                ctl.max_states
+            );
+            return Err(finish_failure(
+                Error::Budget(msg),
+                path,
+                &mut ws,
+                &state,
+                lambda,
+                fref,
+            ));
+        }
         let target = next_target(lambda, step, grid);
         trial.copy_from_slice(&state);
-        // The assembly of `state` is still in the workspace when the previous step converged.
+        // The workspace holds the assembly (and factorization) of `state`: every attempt,
+        // first or cut, starts from it the same way.
         let outcome = newton_fixed_load(&mut ws, &mut trial, target, fref, fref_norm, &ctl.newton)
             .and_then(|stats| {
-                let change = ws
-                    .free_dofs
-                    .iter()
-                    .zip(&ws.disp_weight)
-                    .map(|(&g, w)| ((trial[g] - state[g]) * w).abs())
-                    .fold(0.0, f64::max);
-                let ratio = change / stats.first_correction;
-                if ctl.adaptive && stats.first_correction > ctl.max_predictor {
-                    Err(StepFailure::TooLarge {
-                        predictor: stats.first_correction,
-                    })
-                } else if stats.first_correction > 0.0 && ratio > ctl.max_jump {
-                    Err(StepFailure::Jumped { ratio })
-                } else {
-                    Ok(stats)
-                }
+                check_step(&mut ws, ctl, &stats, &state, &trial, negative).map(|n| (stats, n))
             });
         match outcome {
-            Ok(stats) => {
-                let start = path.states.len() - 1;
-                if let Some(inertia) = stats.start_inertia {
-                    path.negative_pivots[start] = Some(inertia.negative);
-                }
+            Ok((stats, n)) => {
+                negative = n;
                 std::mem::swap(&mut state, &mut trial);
                 lambda = target;
                 path.n_iterations += stats.iterations;
                 path.push(lambda, &state, stats.iterations, stats.residual);
+                let last = path.states.len() - 1;
+                path.negative_pivots[last] = Some(negative);
                 if ctl.adaptive && stats.iterations <= ctl.fast_iterations {
                     step = (step * 1.5).min(max_step);
                 }
             }
             Err(why) => {
+                if let Some(e) = why.hard_stop() {
+                    return Err(finish_failure(e, path, &mut ws, &state, lambda, fref));
+                }
                 path.n_cuts += 1;
                 let cut = if matches!(why, StepFailure::NotFinite) {
                     0.25
@@ -188,48 +319,73 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
                     0.5
                 };
                 if !ctl.adaptive || step * cut < ctl.min_step {
-                    let neg = path
-                        .negative_pivots
-                        .iter()
-                        .rev()
-                        .flatten()
-                        .next()
-                        .copied()
-                        .unwrap_or(0);
-                    let hint = if ctl.adaptive {
-                        " The load is most likely beyond a limit point (a maximum of the load on the \
-                         equilibrium path), which load control cannot pass: use arc-length or \
-                         displacement control, or a smaller load."
-                    } else {
-                        " Adaptive step cutting is off (adaptive=False)."
-                    };
-                    let msg = format!(
-                        "load step from λ = {lambda:.6} to {target:.6} failed: {why}; the step was cut to \
-                         {step:.2e} of the total load. The last converged state (λ = {lambda:.6}) had \
-                         {neg} negative tangent eigenvalue(s).{hint}"
-                    );
-                    // Leave the reactions of the last converged state.
-                    ws.assembled = false;
-                    ws.assemble(&state);
-                    path.reactions = ws.reactions(lambda, fref);
-                    return Err(fail(Error::Convergence(msg), path, &ws));
+                    let error =
+                        final_error(&why, ctl, lambda, target, step, negative, &mut ws, &state);
+                    return Err(finish_failure(error, path, &mut ws, &state, lambda, fref));
                 }
                 step *= cut;
-                // The workspace holds the trial's assembly: the converged state must be reassembled.
+                // The workspace holds the trial's assembly: the converged state must be
+                // reassembled (and refactorized) for the retry.
                 ws.assembled = false;
+                ws.assemble(&state);
             }
         }
     }
     // The last assembly is that of the converged final state.
     ws.assemble(&state);
     path.reactions = ws.reactions(lambda, fref);
-    if let Ok(inertia) = ws.factorize() {
-        let last = path.states.len() - 1;
-        path.negative_pivots[last] = Some(inertia.negative);
-    }
     for s in path.states.iter_mut() {
         model.complete_state(s);
     }
     path.n_factorizations = ws.n_factorizations;
     Ok(path)
+}
+
+/// The error that ends a solve whose step from `lambda` to `target` failed with `why` and
+/// cannot be cut any more.
+#[allow(clippy::too_many_arguments)]
+fn final_error(
+    why: &StepFailure,
+    ctl: &LoadControl,
+    lambda: f64,
+    target: f64,
+    step: f64,
+    negative: usize,
+    ws: &mut Workspace,
+    state: &[f64],
+) -> Error {
+    let head = format!(
+        "load step from λ = {lambda:.6} to {target:.6} failed: {why}; the step was cut to \
+         {step:.2e} of the total load. The last converged state (λ = {lambda:.6}) has \
+         {negative} negative tangent eigenvalue(s)."
+    );
+    match why {
+        StepFailure::InertiaChanged { .. } | StepFailure::Jumped { .. } => {
+            Error::CriticalPoint(format!(
+                "{head} Between these load factors the equilibrium path has a critical point \
+                 (a limit point or a bifurcation) or another branch: the state beyond it is not \
+                 returned. Use solve_arclength (and switch_branch) to pass it."
+            ))
+        }
+        _ if !ctl.adaptive => Error::Convergence(format!(
+            "{head} Adaptive step cutting is off (adaptive=False): use more increments or \
+             adaptive=True."
+        )),
+        _ => Error::Convergence(format!("{head}{}", diagnosis(ws, state))),
+    }
+}
+
+/// A failed solve: the reactions of the last converged `state` and the path.
+fn finish_failure(
+    error: Error,
+    mut path: Path,
+    ws: &mut Workspace,
+    state: &[f64],
+    lambda: f64,
+    fref: &[f64],
+) -> Box<Failure> {
+    ws.assembled = false;
+    ws.assemble(state);
+    path.reactions = ws.reactions(lambda, fref);
+    fail(error, path, ws)
 }

@@ -10,6 +10,7 @@ pub mod branch;
 pub mod continuation;
 pub mod critical;
 pub mod displacement;
+pub mod interrupt;
 pub mod load;
 pub mod prescribed;
 
@@ -27,7 +28,7 @@ pub const ROUNDOFF_FACTOR: f64 = 4.0;
 /// Tolerances of the equilibrium iterations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NewtonOptions {
-    /// relative residual: `‖R_free‖ ≤ tol · scale`, scale = max(‖λF‖, ‖F‖, ‖reactions‖), or
+    /// relative residual: `‖R_free‖ ≤ tol · scale`, scale = max(‖λF‖, ‖reactions‖), or
     /// `‖R_free‖` at its round-off floor ([`ROUNDOFF_FACTOR`]); never a residual above both
     pub tol: f64,
     /// the correction the next iteration would make (translations / model size, rotations in
@@ -129,6 +130,31 @@ pub enum StepFailure {
     TooLarge {
         predictor: f64,
     },
+    /// converged, but the number of negative tangent eigenvalues differs from the step
+    /// start's: the step crossed a critical point (or reached another branch)
+    InertiaChanged {
+        before: usize,
+        after: usize,
+    },
+    /// the total Newton iteration budget of the solve is spent
+    Budget {
+        iterations: usize,
+    },
+    /// the interrupt hook asked to stop ([`interrupt::with_interrupt`])
+    Interrupted,
+}
+
+impl StepFailure {
+    /// A failure that ends the solve at once (no step cut can help).
+    pub fn hard_stop(&self) -> Option<Error> {
+        match self {
+            Self::Interrupted => Some(Error::Interrupted),
+            Self::Budget { iterations } => Some(Error::Budget(format!(
+                "the solve used its budget of {iterations} Newton iterations (Workspace::max_total_iterations)"
+            ))),
+            _ => None,
+        }
+    }
 }
 
 impl std::fmt::Display for StepFailure {
@@ -150,6 +176,14 @@ impl std::fmt::Display for StepFailure {
                 f,
                 "the step's tangent predictor ({predictor:.2}, translations / model size or rad) exceeds max_predictor"
             ),
+            Self::InertiaChanged { before, after } => write!(
+                f,
+                "the step converged to a state with {after} negative tangent eigenvalue(s), the last accepted one had {before} (a critical point was crossed)"
+            ),
+            Self::Budget { iterations } => {
+                write!(f, "the budget of {iterations} Newton iterations is spent")
+            }
+            Self::Interrupted => write!(f, "interrupted"),
         }
     }
 }
@@ -187,7 +221,20 @@ pub struct Workspace<'m> {
     pub n_factorizations: usize,
     /// inertia of the last successful factorization
     pub last_inertia: Option<Inertia>,
+    /// counts assemblies; `factored_assembly` is its value when the factorization was made
+    /// (equal and `assembled`: the factorization is that of the assembled state)
+    assembly_count: u64,
+    factored_assembly: u64,
+    /// Newton iterations of every kind so far, and their limit: past it a step fails with
+    /// [`StepFailure::Budget`]
+    pub total_iterations: usize,
+    pub max_total_iterations: usize,
+    /// relative residuals of the last Newton attempt (for failure messages)
+    pub history: Vec<f64>,
 }
+
+/// Default of [`Workspace::max_total_iterations`].
+pub const DEFAULT_MAX_TOTAL_ITERATIONS: usize = 1_000_000;
 
 impl<'m> Workspace<'m> {
     pub fn new(model: &'m Model) -> Self {
@@ -216,6 +263,11 @@ impl<'m> Workspace<'m> {
             fint_roundoff: 0.0,
             n_factorizations: 0,
             last_inertia: None,
+            assembly_count: 0,
+            factored_assembly: u64::MAX,
+            total_iterations: 0,
+            max_total_iterations: DEFAULT_MAX_TOTAL_ITERATIONS,
+            history: Vec::new(),
         }
     }
 
@@ -225,6 +277,7 @@ impl<'m> Workspace<'m> {
             self.fint_roundoff =
                 assemble_with_floor(self.model, state, &mut self.fint, &mut self.values);
             self.assembled = true;
+            self.assembly_count += 1;
         }
     }
 
@@ -249,7 +302,9 @@ impl<'m> Workspace<'m> {
                 react2 += v * v;
             }
         }
-        let scale = (lambda.abs() * fref_norm).max(fref_norm).max(react2.sqrt());
+        // The load at this λ, not the total: a cut step is judged like a fresh solve of
+        // the same load (the same tolerance and the same divergence test).
+        let scale = (lambda.abs() * fref_norm).max(react2.sqrt());
         (r2.sqrt(), if scale > 0.0 { scale } else { 1.0 })
     }
 
@@ -258,7 +313,34 @@ impl<'m> Workspace<'m> {
         self.n_factorizations += 1;
         let res = self.factor.factorize(&self.values);
         self.last_inertia = res.ok();
+        self.factored_assembly = if res.is_ok() {
+            self.assembly_count
+        } else {
+            u64::MAX
+        };
         res
+    }
+
+    /// Factorize the assembled tangent unless the current factorization is already its own.
+    pub fn factorize_if_needed(&mut self) -> Result<Inertia, FactorError> {
+        match self.last_inertia {
+            Some(i) if self.assembled && self.factored_assembly == self.assembly_count => Ok(i),
+            _ => self.factorize(),
+        }
+    }
+
+    /// One more Newton iteration: fails when the budget is spent or the interrupt hook fired.
+    pub fn count_iteration(&mut self) -> Result<(), StepFailure> {
+        self.total_iterations += 1;
+        if self.total_iterations > self.max_total_iterations {
+            return Err(StepFailure::Budget {
+                iterations: self.max_total_iterations,
+            });
+        }
+        if interrupt::interrupted() {
+            return Err(StepFailure::Interrupted);
+        }
+        Ok(())
     }
 
     /// `delta = K⁻¹ (−residual)` with the last factorization; returns the weighted max-norm.
@@ -328,10 +410,12 @@ pub fn newton_fixed_load(
     let mut first_residual = f64::NAN;
     let mut start_inertia = None;
     let mut first_correction = 0.0;
+    ws.history.clear();
     for it in 0..=opts.max_iter {
         ws.assemble(state);
         let (r, scale) = ws.residual(lambda, fref, fref_norm);
         let rel = r / scale;
+        ws.history.push(rel);
         if !rel.is_finite() {
             return Err(StepFailure::NotFinite);
         }
@@ -363,7 +447,14 @@ pub fn newton_fixed_load(
         } else if rel > 1e6 * first_residual.max(opts.tol) || rel > 1e12 {
             return Err(StepFailure::Diverged { residual: rel });
         }
-        match ws.factorize() {
+        ws.count_iteration()?;
+        // The start state's factorization is reused when the caller left it in place.
+        let factored = if it == 0 {
+            ws.factorize_if_needed()
+        } else {
+            ws.factorize()
+        };
+        match factored {
             Ok(inertia) => {
                 if it == 0 {
                     start_inertia = Some(inertia);

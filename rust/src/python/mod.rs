@@ -40,12 +40,22 @@ pub(crate) fn to_py_err(
             Error::Mechanism { node, dof, .. } => errors
                 .getattr("MechanismError")?
                 .call1((msg, *node, *dof))?,
-            Error::Convergence(_) => {
+            Error::Convergence(_) | Error::CriticalPoint(_) | Error::Budget(_) => {
                 let partial = match (path, model) {
                     (Some(p), Some(m)) => path_dict(py, p, m)?.into_any(),
                     _ => py.None().into_bound(py),
                 };
-                errors.getattr("ConvergenceError")?.call1((msg, partial))?
+                let class = match e {
+                    Error::CriticalPoint(_) => "CriticalPointError",
+                    Error::Budget(_) => "WorkLimitError",
+                    _ => "ConvergenceError",
+                };
+                errors.getattr(class)?.call1((msg, partial))?
+            }
+            Error::Interrupted => {
+                return Ok(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+                    "finray_rs: solve interrupted (Ctrl-C)",
+                ))
             }
             Error::Unobservable(_) => errors.getattr("ObservabilityError")?.call1((msg,))?,
         };

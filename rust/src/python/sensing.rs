@@ -38,6 +38,9 @@ fn in_frame(k: usize, e: Error) -> Error {
         Error::InvalidOption(m) => Error::InvalidOption(p(m)),
         Error::Convergence(m) => Error::Convergence(p(m)),
         Error::Unobservable(m) => Error::Unobservable(p(m)),
+        Error::CriticalPoint(m) => Error::CriticalPoint(p(m)),
+        Error::Budget(m) => Error::Budget(p(m)),
+        Error::Interrupted => Error::Interrupted,
         Error::Mechanism { node, dof, detail } => Error::Mechanism {
             node,
             dof,
