@@ -52,6 +52,10 @@ pub struct ArcLengthControl {
     pub max_path_length: f64,
     /// stop when |state[dof]| reaches the limit: (global dof, limit)
     pub watch: Option<(usize, f64)>,
+    /// a converged step whose increment makes an angle with its tangent predictor whose
+    /// cosine is below this is a jump (to a remote branch, e.g. from a first step too large
+    /// for the structure) and is cut, the first step included
+    pub min_predictor_cos: f64,
     pub critical: CriticalOptions,
     pub newton: NewtonOptions,
 }
@@ -71,6 +75,7 @@ impl Default for ArcLengthControl {
             min_load_factor: f64::NEG_INFINITY,
             max_path_length: f64::INFINITY,
             watch: None,
+            min_predictor_cos: 0.5,
             critical: CriticalOptions::default(),
             newton: NewtonOptions::default(),
         }
@@ -131,6 +136,12 @@ impl ArcLengthControl {
             return bad(format!(
                 "max_path_length must be > 0, got {}",
                 self.max_path_length
+            ));
+        }
+        if !(self.min_predictor_cos >= -1.0 && self.min_predictor_cos < 1.0) {
+            return bad(format!(
+                "min_predictor_cos must be in [-1, 1), got {}",
+                self.min_predictor_cos
             ));
         }
         if let Some((dof, lim)) = self.watch {
@@ -376,6 +387,10 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
             let dot = wdot(&b.w2, &b.du, &ref_du) + psi2 * dl * ref_dl;
             if trace.path.states.len() > 1 && dot < 0.0 {
                 Err(super::continuation::CorrectorFailure::NoRoot)
+            } else if conv.predictor_cos < ctl.min_predictor_cos {
+                Err(super::continuation::CorrectorFailure::Jumped {
+                    cos: conv.predictor_cos,
+                })
             } else {
                 Ok(conv)
             }
@@ -383,6 +398,9 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
         let conv = match outcome {
             Ok(c) => c,
             Err(why) => {
+                if let Some(e) = why.hard_stop() {
+                    return Err(fail(e, trace, &mut ws, lambda, fref));
+                }
                 trace.path.n_cuts += 1;
                 factorized = false;
                 ds *= 0.5;

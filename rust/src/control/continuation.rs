@@ -29,6 +29,20 @@ pub trait Constraint {
 pub enum CorrectorFailure {
     Newton(StepFailure),
     NoRoot,
+    /// converged far off the direction of its tangent predictor (cosine `cos`)
+    Jumped {
+        cos: f64,
+    },
+}
+
+impl CorrectorFailure {
+    /// A failure that ends the solve at once (interrupt, work budget).
+    pub fn hard_stop(&self) -> Option<Error> {
+        match self {
+            Self::Newton(s) => s.hard_stop(),
+            Self::NoRoot | Self::Jumped { .. } => None,
+        }
+    }
 }
 
 impl std::fmt::Display for CorrectorFailure {
@@ -36,6 +50,10 @@ impl std::fmt::Display for CorrectorFailure {
         match self {
             Self::Newton(s) => s.fmt(f),
             Self::NoRoot => write!(f, "the step constraint has no real solution"),
+            Self::Jumped { cos } => write!(
+                f,
+                "the step converged at an angle to its tangent predictor (cosine {cos:.2}): a jump to a remote branch"
+            ),
         }
     }
 }
@@ -48,6 +66,10 @@ pub struct Converged {
     pub lambda: f64,
     /// inertia of the tangent at the converged state
     pub inertia: Inertia,
+    /// cosine of the angle between the converged increment and the corrector's first
+    /// (tangent predictor) increment, in the weighted norm with the load weight ψ² s₀²
+    /// left out (1 when either is zero): near 1 on a smooth path, small after a jump
+    pub predictor_cos: f64,
 }
 
 /// Buffers of the bordered corrector (free-dof vectors), allocated once per solve.
@@ -58,6 +80,8 @@ pub struct Bordered {
     pub w2: Vec<f64>,
     /// increment of the current step so far
     pub du: Vec<f64>,
+    /// the first (predictor) increment of the current step
+    pub du_pred: Vec<f64>,
     pub dur: Vec<f64>,
     pub duf: Vec<f64>,
 }
@@ -69,6 +93,7 @@ impl Bordered {
             f_free: ws.free_dofs.iter().map(|&g| fref[g]).collect(),
             w2: ws.disp_weight.iter().map(|w| w * w).collect(),
             du: vec![0.0; nf],
+            du_pred: vec![0.0; nf],
             dur: vec![0.0; nf],
             duf: vec![0.0; nf],
         }
@@ -188,11 +213,21 @@ pub fn corrector(
             && corr <= opts.tol_disp
             && dlam.abs() <= opts.tol_disp * lam_scale.max(f64::MIN_POSITIVE)
         {
+            let (pp, dd) = (
+                wdot(&b.w2, &b.du_pred, &b.du_pred),
+                wdot(&b.w2, &b.du, &b.du),
+            );
+            let predictor_cos = if pp > 0.0 && dd > 0.0 {
+                wdot(&b.w2, &b.du_pred, &b.du) / (pp * dd).sqrt()
+            } else {
+                1.0
+            };
             return Ok(Converged {
                 iterations: it,
                 residual: rel,
                 lambda,
                 inertia,
+                predictor_cos,
             });
         }
         if it == opts.max_iter {
@@ -205,6 +240,9 @@ pub fn corrector(
         }
         for i in 0..b.du.len() {
             b.du[i] += b.dur[i] + dlam * b.duf[i];
+        }
+        if it == 0 {
+            b.du_pred.copy_from_slice(&b.du);
         }
         dl += dlam;
         for (i, &g) in ws.free_dofs.iter().enumerate() {

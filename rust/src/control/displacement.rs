@@ -169,6 +169,9 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &DisplacementControl) -> TraceRes
         ) {
             Ok(c) => c,
             Err(why) => {
+                if let Some(e) = why.hard_stop() {
+                    return Err(fail(e, trace, &mut ws, lambda, fref));
+                }
                 trace.path.n_cuts += 1;
                 factorized = false;
                 if !ctl.adaptive || step * 0.5 < ctl.min_step {

@@ -321,6 +321,13 @@ impl PrescribedSolver {
                     }
                 }
                 Err(why) => {
+                    if let Some(e) = why.hard_stop() {
+                        ws.assembled = false;
+                        ws.assemble(&state);
+                        out.path.reactions = ws.reactions(lambda, fref);
+                        let path = finish(out, &ws).path;
+                        return Err(boxed(e, path));
+                    }
                     out.path.n_cuts += 1;
                     let cut = if matches!(why, StepFailure::NotFinite) {
                         0.25

@@ -64,6 +64,23 @@ pub(crate) fn to_py_err(
     build().unwrap_or_else(|err| err)
 }
 
+/// Run a solve with the GIL released and Ctrl-C honoured: the core's interrupt hook
+/// ([`crate::control::interrupt`]) takes the GIL briefly, at most every 100 ms, to run the
+/// Python signal handlers; a pending KeyboardInterrupt stops the solve with
+/// `Error::Interrupted`, raised again as KeyboardInterrupt.
+pub(crate) fn detach_interruptible<T, F>(py: Python<'_>, f: F) -> T
+where
+    F: FnOnce() -> T + Send,
+    T: Send,
+{
+    py.detach(|| {
+        crate::control::interrupt::with_interrupt(
+            || Python::attach(|py| py.check_signals().is_err()),
+            f,
+        )
+    })
+}
+
 pub(crate) fn failure_to_py(py: Python<'_>, f: &Failure, model: &Model) -> PyErr {
     to_py_err(py, &f.error, Some(&f.path), Some(model))
 }
@@ -287,7 +304,7 @@ impl PyModel {
         let ctl = load_control(
             increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump,
         );
-        let result = py.detach(|| load::solve(model, &fref, &ctl));
+        let result = detach_interruptible(py, || load::solve(model, &fref, &ctl));
         match result {
             Ok(path) => path_dict(py, &path, model),
             Err(f) => Err(failure_to_py(py, &f, model)),

@@ -154,7 +154,7 @@ fn solve_arclength<'py>(
     let m = &*inner;
     let fref = load_vector(py, m, &loads, &distributed)?;
     let ctl = options.control();
-    let r = py.detach(|| arclength::solve(m, &fref, &ctl));
+    let r = super::detach_interruptible(py, || arclength::solve(m, &fref, &ctl));
     result_to_py(py, r, m)
 }
 
@@ -206,7 +206,8 @@ fn switch_branch<'py>(
         direction,
         amplitude,
     };
-    let r = py.detach(|| branch::switch_branch(m, &fref, &point, &ctl, &opts));
+    let r =
+        super::detach_interruptible(py, || branch::switch_branch(m, &fref, &point, &ctl, &opts));
     result_to_py(py, r, m)
 }
 
@@ -258,7 +259,7 @@ fn solve_displacement<'py>(
         },
         ..Default::default()
     };
-    let r = py.detach(|| displacement::solve(m, &fref, &ctl));
+    let r = super::detach_interruptible(py, || displacement::solve(m, &fref, &ctl));
     result_to_py(py, r, m)
 }
 

@@ -79,7 +79,7 @@ fn solve_prescribed<'py>(
     let solver = py
         .detach(|| PrescribedSolver::new(&model, &dofs))
         .map_err(|e| err(py, e))?;
-    let result = py.detach(|| solver.solve(&values, &fref, &ctl));
+    let result = super::detach_interruptible(py, || solver.solve(&values, &fref, &ctl));
     match result {
         Ok(out) => {
             let d = path_dict(py, &out.path, solver.constrained())?;

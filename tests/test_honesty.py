@@ -1,0 +1,166 @@
+"""Issue 14 ("no silent wrong state"), the solver-core cases: each returned state is the right
+one, checked against a reference computed here with numpy (linear solves, dense eigenvalues)
+or a closed form, never by the solver under test; or the solve raises a named error."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from finray_rs import (
+    ConvergenceError,
+    CriticalPointError,
+    FinRay,
+    FinrayError,
+    Model,
+    WorkLimitError,
+    solve_prescribed,
+)
+
+
+def cantilever(n=8, angle=0.0, EA=1e4, shear=None):
+    t = np.linspace(0.0, 1.0, n + 1)
+    nodes = np.c_[0.3 + np.cos(angle) * t, -0.2 + np.sin(angle) * t]
+    elements = np.c_[np.arange(n), np.arange(1, n + 1)]
+    kw = {} if shear is None else {"shear": shear}
+    return Model(nodes, elements, E=1.0, A=EA, I=1.0, supports={0: "clamped"}, **kw)
+
+
+def linear_solution(model, loads):
+    """u = K_ff⁻¹ F_f with numpy, K the undeformed tangent (the linear frame stiffness)."""
+    n = model.n_nodes
+    K = model.tangent_dense(np.zeros((n, 3)))
+    free = ~model.fixed.reshape(-1)
+    u = np.zeros(3 * n)
+    u[free] = np.linalg.solve(K[np.ix_(free, free)], np.asarray(loads, float).reshape(-1)[free])
+    return u.reshape(n, 3)
+
+
+def free_residual(model, state, loads):
+    """‖F_int − F‖ at the free dofs, from the element forces (independent of the solver)."""
+    free = ~model.fixed.reshape(-1)
+    r = (model.internal_force(state) - loads).reshape(-1)[free]
+    return np.linalg.norm(r)
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.5, np.pi / 2])
+@pytest.mark.parametrize("P", [1e-12, 1e-20])
+def test_tiny_tip_loads_give_the_linear_answer(angle, P):
+    # was: residual 7.7e-2 accepted at tol 1e-8 (P = 1e-12), deflection 5.5x linear (1e-20)
+    m = cantilever(angle=angle)
+    loads = np.zeros((m.n_nodes, 3))
+    loads[-1, :2] = P * np.array([-np.sin(angle), np.cos(angle)])
+    sol = m.solve(loads)
+    ref = linear_solution(m, loads)
+    assert np.allclose(sol.states[-1], ref, rtol=0, atol=1e-6 * np.abs(ref).max())
+    assert free_residual(m, sol.states[-1], loads) <= 1e-6 * P
+
+
+def test_tiny_load_on_the_finray_finger_gives_the_linear_answer():
+    # was: FinRay().solve(2, 1e-14) returned a state with free-dof residual 0.80 of the load
+    f = FinRay()
+    loads = f.point_load(2, 1e-14)
+    sol = f.solve(2, 1e-14)
+    ref = linear_solution(f.model, loads)
+    assert np.abs(sol.states[-1] - ref).max() <= 1e-6 * np.abs(ref).max()
+    assert free_residual(f.model, sol.states[-1], loads) <= 1e-6 * np.linalg.norm(loads)
+
+
+def test_prescribed_tip_deflection_of_a_timoshenko_cantilever_needs_the_shear_flexible_force():
+    # closed form: P/w = 1/(L³/3EI + L/κGA) = 1/(1/3 + 1/5) = 1.875 (was 3.000, the EB value)
+    m = cantilever(n=5, EA=1e4, shear=5.0)
+    w = 1e-6
+    sol = solve_prescribed(m, {5: (None, w)})
+    P = sol.forces[-1][0]
+    assert P / w == pytest.approx(1.0 / (1.0 / 3.0 + 1.0 / 5.0), rel=1e-5)
+    loads = np.zeros((6, 3))
+    loads[5, 1] = P
+    assert m.solve(loads).states[-1][5, 1] == pytest.approx(w, rel=1e-5)
+
+
+def test_the_partial_path_of_a_failed_solve_stores_its_true_stability():
+    # was: stored count -1 and .stable False while the message said 0 negative eigenvalues
+    f = FinRay()
+    with pytest.raises(ConvergenceError) as e:
+        f.solve(4, 50.0)
+    s = e.value.solution
+    assert np.all(s.negative_eigenvalues >= 0)
+    last = s.states[-1]
+    K = f.model.tangent_dense(last)
+    free = ~f.model.fixed.reshape(-1)
+    # (dropped rotations of fully released nodes are not dofs of the tangent)
+    Kf = K[np.ix_(free, free)]
+    keep = np.abs(np.diag(Kf)) > 0
+    neg = int(np.sum(np.linalg.eigvalsh(Kf[np.ix_(keep, keep)]) < 0))
+    assert int(s.negative_eigenvalues[-1]) == neg
+    assert s.stable == (neg == 0)
+    assert f"has {neg} negative tangent eigenvalue" in str(e.value)
+
+
+def test_critical_point_errors_are_convergence_errors_and_finray_errors():
+    assert issubclass(CriticalPointError, ConvergenceError)
+    assert issubclass(WorkLimitError, ConvergenceError)
+    assert issubclass(ConvergenceError, FinrayError)
+
+
+def test_load_control_across_a_bifurcation_raises_naming_it():
+    # imperfect-free column at 1.5 Pcr: the straight state beyond Pcr has a negative
+    # eigenvalue; it is not returned
+    n = 16
+    nodes = np.c_[np.linspace(0, 1, n + 1), np.zeros(n + 1)]
+    el = np.c_[np.arange(n), np.arange(1, n + 1)]
+    m = Model(nodes, el, E=1.0, A=1e7, I=1.0, supports={0: "clamped"})
+    loads = np.zeros((n + 1, 3))
+    loads[-1, 0] = -1.5 * np.pi**2 / 4
+    with pytest.raises(CriticalPointError) as e:
+        m.solve(loads)
+    s = e.value.solution
+    assert np.all(s.negative_eigenvalues == 0)
+    assert s.load_factors[-1] * 1.5 < 1.0 + 1e-3  # stopped at the bifurcation, Pcr(n=16) ≈ 1.0005 Pcr
+
+
+def test_a_billion_increments_is_a_named_error_not_an_abort():
+    m = cantilever()
+    loads = np.zeros((m.n_nodes, 3))
+    loads[-1, 1] = -1.0
+    with pytest.raises(WorkLimitError):
+        m.solve(loads, increments=10**9)
+
+
+def test_ctrl_c_stops_a_long_solve_within_a_second():
+    # A solve of minutes (many increments on a fine mesh); SIGINT after 0.5 s must end it with
+    # KeyboardInterrupt well within a second of the signal.
+    code = textwrap.dedent(
+        """
+        import os, signal, threading, time
+        import numpy as np
+        from finray_rs import Model
+        # (a background job inherits SIGINT ignored: restore Python's handler)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        n = 400
+        nodes = np.c_[np.linspace(0, 1, n + 1), np.zeros(n + 1)]
+        el = np.c_[np.arange(n), np.arange(1, n + 1)]
+        m = Model(nodes, el, E=1.0, A=1e4, I=1.0, supports={0: "clamped"})
+        loads = np.zeros((n + 1, 3)); loads[-1, 1] = -3.0
+        t = {}
+        def fire():
+            t["sent"] = time.perf_counter()
+            os.kill(os.getpid(), signal.SIGINT)
+        threading.Timer(0.5, fire).start()
+        try:
+            m.solve(loads, increments=90000)
+            print("FINISHED")
+        except KeyboardInterrupt:
+            print("LATENCY", time.perf_counter() - t["sent"])
+        """
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert "LATENCY" in out.stdout, out.stdout + out.stderr
+    latency = float(out.stdout.split("LATENCY")[1])
+    assert latency < 1.0, latency
