@@ -404,3 +404,50 @@ fn work_is_bounded_by_named_errors() {
         }
     }
 }
+
+#[test]
+fn a_loose_tol_disp_never_accepts_a_residual_far_above_the_tolerance() {
+    // Portal frame of 4 elements, one fixed step, tol_disp = 1: a state with rotations of
+    // 1e12 rad and relative residual 1.17 used to be accepted by the round-off rule. Now
+    // every returned state is an equilibrium: the residual assembled independently here is
+    // within the reported one, at most 1e-2 relative.
+    let model = Model::new(ModelSpec {
+        nodes: vec![[0.0, 0.0], [0.0, 1.0], [0.5, 1.0], [1.0, 1.0], [1.0, 0.0]],
+        elements: vec![[0, 1], [1, 2], [2, 3], [3, 4]],
+        e: vec![1.0; 4],
+        area: vec![1e3; 4],
+        inertia: vec![1.0; 4],
+        fixed: vec![[true; 3], [false; 3], [false; 3], [false; 3], [true; 3]],
+        releases: vec![],
+    })
+    .unwrap();
+    for p in [1.0, 30.0, 1e3, 1e5] {
+        let mut loads = vec![[0.0; 3]; 5];
+        loads[2] = [0.3 * p, -p, 0.0];
+        let f = model.load_vector(&loads, &[]).unwrap();
+        let ctl = LoadControl {
+            increments: Some(1),
+            adaptive: false,
+            newton: finray_rs::control::NewtonOptions {
+                tol_disp: 1.0,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        if let Ok(path) = solve(&model, &f, &ctl) {
+            let s = path.states.last().unwrap();
+            let mut fint = vec![0.0; 15];
+            finray_rs::assembly::assemble(&model, s, &mut fint, None);
+            let (mut r2, mut f2) = (0.0, 0.0);
+            for d in 0..15 {
+                if !model.fixed()[d] {
+                    r2 += (fint[d] - f[d]).powi(2);
+                    f2 += f[d] * f[d];
+                }
+            }
+            let rel = (r2 / f2).sqrt();
+            assert!(rel <= 1e-2, "P = {p}: residual {rel:e}");
+            assert!(s.iter().all(|v| v.abs() < 1e3), "P = {p}: {s:?}");
+        }
+    }
+}

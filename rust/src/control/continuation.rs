@@ -207,7 +207,7 @@ pub fn corrector(
         }
         // A residual at its float64 floor (very stiff members) cannot improve any more:
         // accept it there, like load control does; never a residual above both.
-        let at_floor = r <= ws.residual_floor(lambda, fref_norm);
+        let at_floor = super::at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
         if it > 0
             && (rel <= opts.tol || at_floor)
             && corr <= opts.tol_disp

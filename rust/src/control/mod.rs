@@ -22,8 +22,18 @@ use crate::model::{Model, NOT_FREE};
 /// A residual below `ROUNDOFF_FACTOR · ε · (f_roundoff + |λ|·‖F‖)` is at its float64
 /// floor (see [`crate::assembly::assemble_with_floor`] for `f_roundoff`, the round-off scale
 /// of the internal force): the state is accepted there even above `tol`, and the residual
-/// reached is reported with it.
+/// reached is reported with it (never above [`MAX_FLOOR_RESIDUAL`]).
 pub const ROUNDOFF_FACTOR: f64 = 4.0;
+
+/// Whatever its floor, a relative residual above this is never accepted: such a state is not
+/// an equilibrium to any useful accuracy (e.g. rotations of 1e12 rad, where sin θ is noise).
+pub const MAX_FLOOR_RESIDUAL: f64 = 1e-2;
+
+/// Is the residual `r` (relative `rel`) acceptable at its float64 floor `floor`?
+#[inline]
+pub fn at_roundoff_floor(r: f64, rel: f64, floor: f64) -> bool {
+    r <= floor && rel <= MAX_FLOOR_RESIDUAL
+}
 
 /// Tolerances of the equilibrium iterations.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -419,7 +429,7 @@ pub fn newton_fixed_load(
         if !rel.is_finite() {
             return Err(StepFailure::NotFinite);
         }
-        let at_floor = r <= ws.residual_floor(lambda, fref_norm);
+        let at_floor = at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
         let converged = |it: usize| StepStats {
             iterations: it,
             residual: rel,
