@@ -164,3 +164,41 @@ def test_ctrl_c_stops_a_long_solve_within_a_second():
     assert "LATENCY" in out.stdout, out.stdout + out.stderr
     latency = float(out.stdout.split("LATENCY")[1])
     assert latency < 1.0, latency
+
+
+def constrained_eigenvalues(model, state):
+    """Eigenvalues (numpy, dense) of the tangent restricted to the free dofs."""
+    K = model.tangent_dense(state)
+    free = ~model.fixed.reshape(-1)
+    Kf = K[np.ix_(free, free)]
+    keep = np.abs(np.diag(Kf)) > 0
+    return np.linalg.eigvalsh(Kf[np.ix_(keep, keep)])
+
+
+def test_max_allowable_force_does_not_depend_on_the_reference_force_or_the_first_step():
+    # was: 1.7943 N by default, a 0.6975 N "limit" with reference_force=100, inf after the
+    # path went to 1.2 MN with 1e5
+    f = FinRay()
+    base = f.max_allowable_force(4)
+    for kw in [dict(reference_force=100.0), dict(reference_force=1e5), dict(initial_force_step=1.0)]:
+        r = f.max_allowable_force(4, **kw)
+        assert r.kind == base.kind == "limit"
+        assert r.force == pytest.approx(base.force, rel=1e-6), kw
+    # the located point is where the constrained tangent (numpy) becomes singular: its
+    # smallest eigenvalue is tiny against the undeformed one
+    lam0 = np.abs(constrained_eigenvalues(f.model, np.zeros((f.model.n_nodes, 3)))).min()
+    lam = np.abs(constrained_eigenvalues(f.model, base.critical_point.state)).min()
+    assert lam < 1e-5 * lam0
+
+
+def test_max_allowable_force_reports_no_critical_point_off_the_primary_path():
+    # was: -39.34 N "bifurcation" with default options (the first steps jumped); a fine path
+    # has no critical point below max_force = 100 N. Every state of the returned path is
+    # stable by numpy's eigenvalues.
+    g = FinRay(n_crossbeams=5, elems_per_segment=2)
+    r = g.max_allowable_force(1)
+    assert r.force == np.inf and r.kind is None
+    s = r.solution
+    assert np.all(s.load_factors >= 0)
+    for k in range(0, len(s.load_factors), max(1, len(s.load_factors) // 8)):
+        assert constrained_eigenvalues(g.model, s.states[k]).min() > 0

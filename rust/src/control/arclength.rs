@@ -236,6 +236,7 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult
     } = start(model, fref, ctl.validate(model))?;
     b.solve_load(&mut ws);
     let s0 = wdot(&b.w2, &b.duf, &b.duf);
+    b.load_weight2 = s0;
     let psi2 = ctl.psi * ctl.psi * s0;
     let ds0 = ctl
         .arc_length

@@ -66,9 +66,10 @@ pub struct Converged {
     pub lambda: f64,
     /// inertia of the tangent at the converged state
     pub inertia: Inertia,
-    /// cosine of the angle between the converged increment and the corrector's first
-    /// (tangent predictor) increment, in the weighted norm with the load weight ψ² s₀²
-    /// left out (1 when either is zero): near 1 on a smooth path, small after a jump
+    /// cosine of the angle between the converged increment (Δu, Δλ) and the corrector's
+    /// first (tangent predictor) one, in the weighted norm with the load factor weighted by
+    /// [`Bordered::load_weight2`] (1 when either is zero): near 1 on a smooth path, small or
+    /// negative after a jump
     pub predictor_cos: f64,
 }
 
@@ -80,8 +81,13 @@ pub struct Bordered {
     pub w2: Vec<f64>,
     /// increment of the current step so far
     pub du: Vec<f64>,
-    /// the first (predictor) increment of the current step
+    /// the first (predictor) increment of the current step and its load-factor part
     pub du_pred: Vec<f64>,
+    pub dl_pred: f64,
+    /// weight of the load factor in [`Converged::predictor_cos`] (s₀² = δu_Fᵀ W δu_F of the
+    /// undeformed structure for arc length: a load step weighs as much as its initial linear
+    /// response); 0 = displacements only
+    pub load_weight2: f64,
     pub dur: Vec<f64>,
     pub duf: Vec<f64>,
 }
@@ -94,6 +100,8 @@ impl Bordered {
             w2: ws.disp_weight.iter().map(|w| w * w).collect(),
             du: vec![0.0; nf],
             du_pred: vec![0.0; nf],
+            dl_pred: 0.0,
+            load_weight2: 0.0,
             dur: vec![0.0; nf],
             duf: vec![0.0; nf],
         }
@@ -213,12 +221,11 @@ pub fn corrector(
             && corr <= opts.tol_disp
             && dlam.abs() <= opts.tol_disp * lam_scale.max(f64::MIN_POSITIVE)
         {
-            let (pp, dd) = (
-                wdot(&b.w2, &b.du_pred, &b.du_pred),
-                wdot(&b.w2, &b.du, &b.du),
-            );
+            let lw = b.load_weight2;
+            let pp = wdot(&b.w2, &b.du_pred, &b.du_pred) + lw * b.dl_pred * b.dl_pred;
+            let dd = wdot(&b.w2, &b.du, &b.du) + lw * dl * dl;
             let predictor_cos = if pp > 0.0 && dd > 0.0 {
-                wdot(&b.w2, &b.du_pred, &b.du) / (pp * dd).sqrt()
+                (wdot(&b.w2, &b.du_pred, &b.du) + lw * b.dl_pred * dl) / (pp * dd).sqrt()
             } else {
                 1.0
             };
@@ -241,10 +248,11 @@ pub fn corrector(
         for i in 0..b.du.len() {
             b.du[i] += b.dur[i] + dlam * b.duf[i];
         }
+        dl += dlam;
         if it == 0 {
             b.du_pred.copy_from_slice(&b.du);
+            b.dl_pred = dl;
         }
-        dl += dlam;
         for (i, &g) in ws.free_dofs.iter().enumerate() {
             trial[g] = start.state[g] + b.du[i];
         }

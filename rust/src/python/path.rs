@@ -137,6 +137,7 @@ impl ArcOptions {
                 tol_disp: self.tol_disp,
                 max_iter: self.max_iter,
             },
+            ..Default::default()
         }
     }
 }
