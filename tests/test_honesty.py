@@ -202,3 +202,14 @@ def test_max_allowable_force_reports_no_critical_point_off_the_primary_path():
     assert np.all(s.load_factors >= 0)
     for k in range(0, len(s.load_factors), max(1, len(s.load_factors) // 8)):
         assert constrained_eigenvalues(g.model, s.states[k]).min() > 0
+
+
+def test_a_failure_says_what_was_seen_and_suggests_units_for_a_millimetre_finger():
+    # was: "most likely beyond a limit point" for a finger given in millimetres
+    with pytest.raises(ConvergenceError) as e:
+        FinRay(height=72, width=40).solve(2, 5.0)
+    msg = str(e.value)
+    assert "Relative residuals of the last attempt" in msg
+    assert "no sign of a limit point" in msg
+    assert "millimetres" in msg
+    assert "has 0 negative tangent eigenvalue" in msg

@@ -451,3 +451,21 @@ fn a_loose_tol_disp_never_accepts_a_residual_far_above_the_tolerance() {
         }
     }
 }
+
+#[test]
+fn a_cut_step_converges_like_a_fresh_solve_of_the_same_load() {
+    // PL²/EI = 1e6 used to fail on a cut step of 1.53 N that converges in 6 iterations as a
+    // solve of its own: the cut step's residual was judged against the total load (1e6), so
+    // its divergence test fired 1e6 times too early. Now it converges; the tip hangs along
+    // the load: θ = −π/2, w = −L(1 + P/EA) and u = −L up to the root's bending boundary
+    // layer of length √(EI/P) = 1e-3 L.
+    let n = 32;
+    let model = cantilever(n, 1e7);
+    let f = tip_load(&model, [0.0, -1e6, 0.0]);
+    let path = solve(&model, &f, &LoadControl::default()).unwrap();
+    let tip = &path.states.last().unwrap()[3 * n..];
+    assert!((tip[2] + PI / 2.0).abs() < 1e-6, "θ = {}", tip[2]);
+    assert!((tip[1] + 1.1).abs() < 2e-3, "w = {}", tip[1]);
+    assert!((tip[0] + 1.0).abs() < 2e-3, "u = {}", tip[0]);
+    assert!(path.negative_pivots.iter().all(|k| *k == Some(0)));
+}
