@@ -716,3 +716,57 @@ fn max_load_factor_below_a_limit_point_is_not_overshot() {
         );
     }
 }
+
+#[test]
+fn a_reference_load_whose_linear_response_overflows_is_a_named_error() {
+    // A reference load of 1e200 used to run for minutes (s0 = inf, every step NaN).
+    let m = column(8);
+    let f = point_load(&m, 8, [0.0, -1e200, 0.0]);
+    let t0 = std::time::Instant::now();
+    let err = arclength::solve(&m, &f, &ArcLengthControl::default()).unwrap_err();
+    assert!(matches!(err.error, Error::InvalidInput(_)), "{}", err.error);
+    assert!(t0.elapsed().as_secs_f64() < 1.0);
+}
+
+#[test]
+fn load_control_past_the_toggle_limit_point_raises_instead_of_returning_the_snapped_state() {
+    // Williams' toggle (clamped), n = 4 per member: limit load 35.66 (arc length, checked
+    // in williams_toggle_snaps_through_at_the_exact_rod_limit_load). Load control to 40 used
+    // to return the post-snap state; the README says it raises beyond a limit point.
+    let (b, h, e) = (0.753, 0.243, 10.3e6);
+    let n = 4;
+    let fr = polyline(&[[-12.943, 0.0], [0.0, 0.386], [12.943, 0.0]], &[n, n]);
+    let last = fr.nodes.len() - 1;
+    let m = model(
+        &fr,
+        e,
+        b * h,
+        b * h.powi(3) / 12.0,
+        &[(0, CLAMP), (last, CLAMP)],
+    );
+    let fv = point_load(&m, n, [0.0, -1.0, 0.0]);
+    let t = arclength::solve(&m, &fv, &arc_to_critical(2.0, 1e4, 1)).unwrap();
+    let limit = t.critical[0].load_factor;
+    for incr in [Some(1), Some(10), None] {
+        let f40: Vec<f64> = fv.iter().map(|v| v * 40.0).collect();
+        let ctl = LoadControl {
+            increments: incr,
+            ..Default::default()
+        };
+        match load::solve(&m, &f40, &ctl) {
+            Ok(p) => panic!(
+                "increments {incr:?}: returned apex w = {}",
+                p.states.last().unwrap()[3 * n + 1]
+            ),
+            Err(err) => {
+                assert!(
+                    matches!(err.error, Error::CriticalPoint(_) | Error::Convergence(_)),
+                    "{}",
+                    err.error
+                );
+                let reached = *err.path.load_factors.last().unwrap() * 40.0;
+                assert!(reached <= limit, "{reached} > {limit}");
+            }
+        }
+    }
+}

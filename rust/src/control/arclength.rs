@@ -236,6 +236,12 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult
     } = start(model, fref, ctl.validate(model))?;
     b.solve_load(&mut ws);
     let s0 = wdot(&b.w2, &b.duf, &b.duf);
+    if !(s0.is_finite() && s0 > 0.0) {
+        let msg = format!(
+            "the linear response to the reference load (weighted norm² {s0:e}) is not a finite              positive number: the reference load (norm {fref_norm:e}) is too large or too small              for float64; scale it to the order of the expected loads"
+        );
+        return Err(fail(Error::InvalidInput(msg), trace, &mut ws, 0.0, fref));
+    }
     b.load_weight2 = s0;
     let psi2 = ctl.psi * ctl.psi * s0;
     let ds0 = ctl

@@ -166,6 +166,14 @@ fn check_step(
             after,
         });
     }
+    // Newton's way to the end passed states of other stability: the end may lie beyond a
+    // limit point (a snap), on a branch not connected to the start through stable states.
+    if let Some(seen) = stats.iterate_negative {
+        return Err(StepFailure::InertiaChanged {
+            before: negative,
+            after: seen,
+        });
+    }
     Ok(after)
 }
 

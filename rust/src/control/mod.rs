@@ -207,6 +207,10 @@ pub struct StepStats {
     pub start_inertia: Option<Inertia>,
     /// weighted max-norm of the first correction (the tangent predictor), 0 if none
     pub first_correction: f64,
+    /// the negative-pivot count of an iterate's tangent that differed from the start's, if
+    /// any: Newton passed through a region of other stability on its way (a snap within
+    /// the step)
+    pub iterate_negative: Option<usize>,
 }
 
 /// All buffers of a solve. `fint`/`values` hold the internal force and tangent of `assembled`.
@@ -420,6 +424,7 @@ pub fn newton_fixed_load(
     let mut first_residual = f64::NAN;
     let mut start_inertia = None;
     let mut first_correction = 0.0;
+    let mut iterate_negative = None;
     ws.history.clear();
     for it in 0..=opts.max_iter {
         ws.assemble(state);
@@ -435,6 +440,7 @@ pub fn newton_fixed_load(
             residual: rel,
             start_inertia,
             first_correction,
+            iterate_negative,
         };
         if it == 0 && (rel <= opts.tol || r == 0.0) {
             return Ok(converged(0));
@@ -468,6 +474,8 @@ pub fn newton_fixed_load(
             Ok(inertia) => {
                 if it == 0 {
                     start_inertia = Some(inertia);
+                } else if start_inertia.is_some_and(|s| s.negative != inertia.negative) {
+                    iterate_negative = Some(inertia.negative);
                 }
             }
             Err(FactorError::Singular { free_dof, .. }) => {
