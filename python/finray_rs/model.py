@@ -186,10 +186,13 @@ class Model:
                 the output grid). None: adaptive, starting with the full load in one step.
             adaptive: cut a failed step in half (down to ``min_step`` of the total) and
                 regrow steps after fast convergence (never beyond 1/increments).
-            tol: relative residual, ||R|| <= tol * max(||F||, ||lambda F||, ||reactions||).
-                A state whose next Newton correction is at round-off level (64 eps) is
-                accepted even above ``tol``: very stiff members have a residual floor near
-                eps·EA·|u|/L0 in float64. The residual reached is in ``Solution.residuals``.
+            tol: relative residual, ||R|| <= tol * max(||lambda F||, ||reactions||) (the
+                load at the current step, so a cut step is judged like a fresh solve). A
+                residual at its float64 floor, ||R|| <= 4 eps (sum_e f_e^2)^(1/2) + 4 eps
+                |lambda| ||F|| with f_e the element's round-off scale (its forces plus
+                EA/L0·|u| and 6 EI/L0·(|theta| + |u|/L0)), is accepted even above ``tol``
+                (very stiff members), never a relative residual above 1e-2. The residual
+                reached is in ``Solution.residuals``.
             tol_disp: the next Newton correction (translations / model size, rotations in
                 rad) must be below this too.
             max_iter: Newton iterations per step before the step counts as failed.
@@ -202,7 +205,17 @@ class Model:
 
         Raises:
             ConvergenceError: a step failed even after cutting (``.solution`` keeps the
-                converged increments); its message says when a limit point was likely passed.
+                converged increments); its message gives the residual history of the last
+                attempt, the negative eigenvalue count and whether the tangent is nearly
+                singular (a limit point) there.
+            CriticalPointError: (a ConvergenceError) a step crossed a critical point: the
+                tangent's negative eigenvalue count changed (also inside Newton's iterates,
+                a snap), or the step jumped; cutting did not avoid it. No state beyond it is
+                returned. A fixed step (``adaptive=False``) whose tangent predictor exceeds 1
+                (translations / model size, or rad) raises ConvergenceError.
+            WorkLimitError: (a ConvergenceError) more than 100,000 stored states
+                (e.g. ``increments=10**9``) or 1,000,000 Newton iterations.
+            KeyboardInterrupt: Ctrl-C is honoured within about 0.1 s.
             MechanismError: the undeformed structure is singular.
             ModelError, OptionsError: bad loads or options.
         """
