@@ -469,3 +469,21 @@ fn a_cut_step_converges_like_a_fresh_solve_of_the_same_load() {
     assert!((tip[0] + 1.0).abs() < 2e-3, "u = {}", tip[0]);
     assert!(path.negative_pivots.iter().all(|k| *k == Some(0)));
 }
+
+#[test]
+fn a_ten_thousand_element_cantilever_is_solved_at_its_round_off_floor() {
+    // L0 = 1e-4: the float64 floor of the residual is ~1.7e-2 of the load here (nodal
+    // displacements stored to ε·|w| give chord rotations to ε·|w|/L0). The state is accepted
+    // there, reported with that residual, and is the elastica (Bisshopp & Drucker, PL²/EI = 1:
+    // w/L = −0.30172, u/L = −0.05643, θ = −0.46135).
+    let n = 10_000;
+    let model = cantilever(n, 1e7);
+    let f = tip_load(&model, [0.0, -1.0, 0.0]);
+    let path = solve(&model, &f, &LoadControl::default()).unwrap();
+    let tip = &path.states.last().unwrap()[3 * n..];
+    assert!((tip[0] + 0.05643).abs() < 2e-5, "u = {}", tip[0]);
+    assert!((tip[1] + 0.30172).abs() < 2e-5, "w = {}", tip[1]);
+    assert!((tip[2] + 0.46135).abs() < 2e-5, "θ = {}", tip[2]);
+    let worst = path.residuals.iter().fold(0.0f64, |a, &b| a.max(b));
+    assert!(worst <= finray_rs::control::MAX_FLOOR_RESIDUAL, "{worst}");
+}

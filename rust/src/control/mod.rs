@@ -27,7 +27,11 @@ pub const ROUNDOFF_FACTOR: f64 = 4.0;
 
 /// Whatever its floor, a relative residual above this is never accepted: such a state is not
 /// an equilibrium to any useful accuracy (e.g. rotations of 1e12 rad, where sin θ is noise).
-pub const MAX_FLOOR_RESIDUAL: f64 = 1e-2;
+/// Legitimate floors reach 1e-2: a 10⁴-element cantilever (L0 = 1e-4 L) stores its nodal
+/// displacements to ε·|w|, i.e. chord rotations to ε·|w|/L0, whose moments 6EI/L0·ε|w|/L0
+/// give shear forces of that size over L0 in every element; the state is still as accurate as
+/// float64 allows (the elastica to 1e-5 in the test), and its residual is reported.
+pub const MAX_FLOOR_RESIDUAL: f64 = 0.1;
 
 /// Is the residual `r` (relative `rel`) acceptable at its float64 floor `floor`?
 #[inline]
