@@ -487,3 +487,43 @@ fn a_ten_thousand_element_cantilever_is_solved_at_its_round_off_floor() {
     let worst = path.residuals.iter().fold(0.0f64, |a, &b| a.max(b));
     assert!(worst <= finray_rs::control::MAX_FLOOR_RESIDUAL, "{worst}");
 }
+
+#[test]
+fn imperfect_column_under_load_control_never_returns_the_complementary_branch() {
+    // The sweep: mesh × increments × load, 22 of 60 combinations used to return the
+    // unstable complementary branch (δ/L < 0, one negative eigenvalue). Every returned state
+    // must now be stable and on the imperfection's side, near the perfect elastica.
+    let (mut solved, mut raised) = (0, 0);
+    for n in [8usize, 16, 32] {
+        let model = common::column(n);
+        for incr in [Some(1), Some(2), Some(5), Some(10), None] {
+            for ratio in [1.5, 2.0, 3.0, 4.0] {
+                let p = ratio * PI * PI / 4.0;
+                let f = tip_load(&model, [-p, 1e-3 * p, 0.0]);
+                let ctl = LoadControl {
+                    increments: incr,
+                    ..Default::default()
+                };
+                let what = format!("n = {n}, increments {incr:?}, P/Pcr = {ratio}");
+                match solve(&model, &f, &ctl) {
+                    Ok(path) => {
+                        let w = path.states.last().unwrap()[3 * n + 1];
+                        let exact = elastica_deflection(p);
+                        assert!((w / exact - 1.0).abs() < 2e-2, "{what}: δ/L {w}, {exact}");
+                        assert!(path.negative_pivots.iter().all(|k| *k == Some(0)), "{what}");
+                        solved += 1;
+                    }
+                    Err(e) => {
+                        assert!(
+                            matches!(e.error, Error::CriticalPoint(_) | Error::Convergence(_)),
+                            "{what}: {}",
+                            e.error
+                        );
+                        raised += 1;
+                    }
+                }
+            }
+        }
+    }
+    println!("imperfect column sweep: {solved} solved on the stable branch, {raised} raised");
+}
