@@ -213,3 +213,16 @@ def test_a_failure_says_what_was_seen_and_suggests_units_for_a_millimetre_finger
     assert "no sign of a limit point" in msg
     assert "millimetres" in msg
     assert "has 0 negative tangent eigenvalue" in msg
+
+
+def test_the_force_that_holds_a_joint_finger_displacement_produces_it():
+    # JointFinRay is Timoshenko by default: the prescribed solve ignored the shear rigidity,
+    # so the "holding" force moved C2 by 5.035 mm instead of 5 mm
+    from finray_rs import JointFinRay
+
+    j = JointFinRay()
+    node = j.node(2)
+    F = solve_prescribed(j, {node: (0.005, None)}).forces[-1][0]
+    loads = np.zeros((j.model.n_nodes, 3))
+    loads[node, 0] = F
+    assert j.model.solve(loads).states[-1][node, 0] == pytest.approx(0.005, rel=1e-6)
