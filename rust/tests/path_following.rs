@@ -770,3 +770,47 @@ fn load_control_past_the_toggle_limit_point_raises_instead_of_returning_the_snap
         }
     }
 }
+
+#[test]
+fn displacement_control_of_a_dof_with_almost_no_linear_response_stays_on_the_path() {
+    // The horizontal displacement of Lee's frame's loaded point (linear ratio u/v = 2.6e-4):
+    // at 94 or 200 increments the steps used to take the λ < 0 root (a constraint root off
+    // the path) and return "converged" paths with λ up to 8.6e4, or fail. Now a step far off
+    // its tangent predictor in (Δu, Δλ) is cut: every increment count gives the same path,
+    // whose maximum is the limit load (shooting, rod: 1.855673; this mesh 1.8659) and whose
+    // minimum past the snap-back is −0.961 (rod −0.941443 + mesh error, arc length −0.9610).
+    let (m, ln) = lee_frame(2);
+    let f = point_load(&m, ln, [0.0, -1.0, 0.0]);
+    let (t, _) = lee_trace(2, 2.5);
+    let limit = t.critical[0].load_factor;
+    for target in [40.0, 60.0, 90.0] {
+        for incr in [94usize, 200, 2000] {
+            let ctl = DisplacementControl {
+                dof: 3 * ln,
+                target,
+                increments: incr,
+                ..Default::default()
+            };
+            let tr = displacement::solve(&m, &f, &ctl).unwrap();
+            let mx = tr
+                .path
+                .load_factors
+                .iter()
+                .cloned()
+                .fold(f64::MIN, f64::max);
+            let mn = tr
+                .path
+                .load_factors
+                .iter()
+                .cloned()
+                .fold(f64::MAX, f64::min);
+            let what = format!("target {target}, increments {incr}");
+            assert!(mx <= 1.8660 && mx > 1.8650, "{what}: max {mx}");
+            assert!(
+                (mx - limit).abs() < 1e-4 * limit,
+                "{what}: {mx} vs limit {limit}"
+            );
+            assert!(mn > -0.9620, "{what}: min {mn}");
+        }
+    }
+}

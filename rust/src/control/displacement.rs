@@ -7,8 +7,8 @@
 //! load control; critical points are detected and located on the way.
 
 use super::continuation::{
-    corrector, fail, finish, start, Constraint, StepStart, StopReason, Trace, TraceResult,
-    TraceStart,
+    corrector, fail, finish, start, Constraint, CorrectorFailure, StepStart, StopReason, Trace,
+    TraceResult, TraceStart,
 };
 use super::critical::{CriticalOptions, CriticalWatch};
 use super::NewtonOptions;
@@ -92,6 +92,10 @@ impl DisplacementControl {
 }
 
 /// The controlled dof's increment over the step is `dd`.
+/// A converged step whose (Δu, Δλ) makes an angle with its tangent predictor whose cosine
+/// is below this is a jump and is cut (as in arc length).
+pub const MIN_PREDICTOR_COS: f64 = 0.5;
+
 pub struct DisplacementTarget {
     pub index: usize,
     pub dd: f64,
@@ -131,6 +135,9 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &DisplacementControl) -> TraceRes
         bordered: mut b,
         fref_norm,
     } = start(model, fref, Ok(()))?;
+    // The load factor weighs as much as its initial linear response in the jump test.
+    b.solve_load(&mut ws);
+    b.load_weight2 = super::continuation::wdot(&b.w2, &b.duf, &b.duf);
     let mut watch = CriticalWatch::new(&mut ws, inertia0.negative, &ctl.critical);
     let mut factorized = true;
     let n = ctl.increments as f64;
@@ -157,7 +164,7 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &DisplacementControl) -> TraceRes
             index,
             dd: dd_total,
         };
-        let conv = match corrector(
+        let outcome = corrector(
             &mut ws,
             &mut b,
             &start,
@@ -166,7 +173,19 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &DisplacementControl) -> TraceRes
             fref_norm,
             &c,
             &ctl.newton,
-        ) {
+        )
+        .and_then(|conv| {
+            // Converged far off its tangent predictor in (Δu, Δλ): another root of the
+            // constraint (e.g. λ < 0 on a dof with almost no linear response), not the path.
+            if conv.predictor_cos < MIN_PREDICTOR_COS {
+                Err(CorrectorFailure::Jumped {
+                    cos: conv.predictor_cos,
+                })
+            } else {
+                Ok(conv)
+            }
+        });
+        let conv = match outcome {
             Ok(c) => c,
             Err(why) => {
                 if let Some(e) = why.hard_stop() {
