@@ -814,3 +814,31 @@ fn displacement_control_of_a_dof_with_almost_no_linear_response_stays_on_the_pat
         }
     }
 }
+
+#[test]
+fn displacement_control_into_a_snap_back_raises_instead_of_jumping_branch() {
+    // Lee's frame, v of the loaded point driven to −100 with 140 increments: v turns back at
+    // −61.1 (snap-back). The solve used to jump branch there and report a spurious limit at
+    // λ = −0.94 (the true minimum, −0.961 for this mesh, lies on the skipped loop). Now it
+    // raises at the turning point, keeping the path up to it, whose only critical point is
+    // the first limit (1.8659).
+    let (m, ln) = lee_frame(2);
+    let f = point_load(&m, ln, [0.0, -1.0, 0.0]);
+    for incr in [140usize, 400] {
+        let ctl = DisplacementControl {
+            dof: 3 * ln + 1,
+            target: -100.0,
+            increments: incr,
+            ..Default::default()
+        };
+        let err = displacement::solve(&m, &f, &ctl).unwrap_err();
+        assert!(matches!(err.error, Error::Convergence(_)), "{}", err.error);
+        assert!(err.error.to_string().contains("arc-length"));
+        let v_last = err.trace.path.states.last().unwrap()[3 * ln + 1];
+        assert!((v_last + 61.11).abs() < 0.05, "v = {v_last}");
+        assert_eq!(err.trace.critical.len(), 1);
+        let c = &err.trace.critical[0];
+        assert_eq!(c.kind, CriticalKind::Limit);
+        assert!((c.load_factor - 1.8659).abs() < 1e-3, "{}", c.load_factor);
+    }
+}

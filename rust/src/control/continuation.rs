@@ -71,6 +71,8 @@ pub struct Converged {
     /// [`Bordered::load_weight2`] (1 when either is zero): near 1 on a smooth path, small or
     /// negative after a jump
     pub predictor_cos: f64,
+    /// length of the converged increment over the predictor's, in the same norm
+    pub predictor_ratio: f64,
 }
 
 /// Buffers of the bordered corrector (free-dof vectors), allocated once per solve.
@@ -229,12 +231,14 @@ pub fn corrector(
             } else {
                 1.0
             };
+            let predictor_ratio = if pp > 0.0 { (dd / pp).sqrt() } else { 1.0 };
             return Ok(Converged {
                 iterations: it,
                 residual: rel,
                 lambda,
                 inertia,
                 predictor_cos,
+                predictor_ratio,
             });
         }
         if it == opts.max_iter {

@@ -96,6 +96,10 @@ impl DisplacementControl {
 /// is below this is a jump and is cut (as in arc length).
 pub const MIN_PREDICTOR_COS: f64 = 0.5;
 
+/// ... or that is longer than this multiple of the predictor (shorter is no sign of a jump:
+/// a dof whose response is quadratic in the load has a predictor far too long).
+pub const MAX_JUMP: f64 = 3.0;
+
 pub struct DisplacementTarget {
     pub index: usize,
     pub dd: f64,
@@ -177,7 +181,8 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &DisplacementControl) -> TraceRes
         .and_then(|conv| {
             // Converged far off its tangent predictor in (Δu, Δλ): another root of the
             // constraint (e.g. λ < 0 on a dof with almost no linear response), not the path.
-            if conv.predictor_cos < MIN_PREDICTOR_COS {
+            let r = conv.predictor_ratio;
+            if conv.predictor_cos < MIN_PREDICTOR_COS || !(r <= MAX_JUMP) {
                 Err(CorrectorFailure::Jumped {
                     cos: conv.predictor_cos,
                 })
