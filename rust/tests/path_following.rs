@@ -842,3 +842,33 @@ fn displacement_control_into_a_snap_back_raises_instead_of_jumping_branch() {
         assert!((c.load_factor - 1.8659).abs() < 1e-3, "{}", c.load_factor);
     }
 }
+
+#[test]
+fn nearly_inextensible_arch_minimum_is_a_limit_point_for_any_step() {
+    // 215° arch, EA = 1e11, 20 elements: the load maximum and the minimum past collapse
+    // (mode-load alignment 0.155 and 0.10) are limit points; with small arc steps the minimum
+    // used to be reported as a bifurcation. A mode aligned with the load is never one.
+    let (am, crown) = arch(100.0, 107.5f64.to_radians(), 20, 1e6, 1e5, 1.0, CLAMP, PIN);
+    let af = point_load(&am, crown, [0.0, -1.0, 0.0]);
+    for ds in [1e-3, 3e-4, 1e-4] {
+        let ctl = ArcLengthControl {
+            arc_length: Some(ds),
+            max_arc_ratio: 1.0,
+            max_arc_length: 0.002,
+            max_load_factor: 1e4,
+            max_steps: 20_000,
+            critical: CriticalOptions {
+                max_critical: Some(2),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let t = arclength::solve(&am, &af, &ctl).unwrap();
+        assert_eq!(t.critical.len(), 2, "ds = {ds}");
+        for c in &t.critical {
+            assert!(c.load_alignment > 0.05, "ds = {ds}: {}", c.load_alignment);
+            assert_eq!(c.kind, CriticalKind::Limit, "ds = {ds}: {}", c.load_factor);
+        }
+        assert!(t.critical[1].load_factor < 0.0);
+    }
+}

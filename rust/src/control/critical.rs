@@ -19,6 +19,9 @@ use super::continuation::{
 };
 use super::{NewtonOptions, Workspace};
 
+/// A critical point whose mode has |φᵀF|/(‖φ‖‖F‖) at least this is a limit point.
+pub const LIMIT_ALIGNMENT: f64 = 1e-2;
+
 /// Options of critical-point handling.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CriticalOptions {
@@ -356,7 +359,11 @@ pub fn locate(
     // mode's alignment with the load does.
     let (la, lb, lp) = (br.start.lambda, br.end.lambda, best.lambda);
     let lam_tol = 1e-12 * la.abs().max(lb.abs()).max(br.start.lambda_peak);
-    let kind = if (lp - la).abs() > lam_tol && (lp - lb).abs() > lam_tol {
+    let kind = if alignment >= LIMIT_ALIGNMENT {
+        // a mode this aligned with the load is no bifurcation, whatever the bracket says
+        // (round-off pollutes φᵀF near a bifurcation only to ~1e-4)
+        CriticalKind::Limit
+    } else if (lp - la).abs() > lam_tol && (lp - lb).abs() > lam_tol {
         if (lp - la) * (lp - lb) > 0.0 {
             CriticalKind::Limit
         } else {
