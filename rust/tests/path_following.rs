@@ -872,3 +872,45 @@ fn nearly_inextensible_arch_minimum_is_a_limit_point_for_any_step() {
         assert!(t.critical[1].load_factor < 0.0);
     }
 }
+
+#[test]
+fn load_control_under_stiffness_contrast_costs_about_what_arc_length_does() {
+    // Neighbouring elements alternate E 1 : c. Load control used to take 249 cuts at c = 1e2,
+    // 24,378 cuts / 128,672 iterations at c = 1e4 and fail at 1e6: its divergence test
+    // compared the residual after the tangent predictor (legitimately far above the load:
+    // axial strains of the rotated stiff members) with the load itself. Target: within
+    // 3× of arc length's iterations up to c = 1e8, and the same end state.
+    let n = 32;
+    let f = polyline(&[[0.0, 0.0], [1.0, 0.0]], &[n]);
+    for c in [1e2, 1e4, 1e6, 1e8] {
+        let e: Vec<f64> = (0..n).map(|k| if k % 2 == 0 { 1.0 } else { c }).collect();
+        let mut fixed = vec![[false; 3]; n + 1];
+        fixed[0] = [true; 3];
+        let m = Model::new(ModelSpec {
+            nodes: f.nodes.clone(),
+            elements: f.elements.clone(),
+            e,
+            area: vec![1e4; n],
+            inertia: vec![1.0; n],
+            fixed,
+            releases: vec![],
+        })
+        .unwrap();
+        let fv = point_load(&m, n, [0.0, -3.0, 0.0]);
+        let p = load::solve(&m, &fv, &LoadControl::default()).unwrap();
+        let t = arclength::solve(&m, &fv, &ArcLengthControl::default()).unwrap();
+        assert!(
+            p.n_iterations <= 3 * t.path.n_iterations,
+            "c = {c:e}: load {} vs arc {} iterations",
+            p.n_iterations,
+            t.path.n_iterations
+        );
+        let (a, b) = (p.states.last().unwrap(), t.path.states.last().unwrap());
+        for d in 0..3 {
+            assert!(
+                (a[3 * n + d] - b[3 * n + d]).abs() < 1e-7,
+                "c = {c:e}, dof {d}"
+            );
+        }
+    }
+}

@@ -462,9 +462,15 @@ pub fn newton_fixed_load(
         if it == opts.max_iter {
             return Err(StepFailure::MaxIterations { residual: rel });
         }
-        if it == 0 {
+        // Divergence is judged against the residual after the first correction, as in the
+        // bordered corrector: with stiff members (high stiffness contrast) the tangent
+        // predictor's residual is legitimately far above the load (axial strains of the
+        // rotated stiff members), and Newton converges from there.
+        if it == 1 {
             first_residual = rel;
-        } else if rel > 1e6 * first_residual.max(opts.tol) || rel > 1e12 {
+        } else if it > 1
+            && (rel > 1e6 * first_residual.max(opts.tol) || rel > 1e12 * first_residual.max(1.0))
+        {
             return Err(StepFailure::Diverged { residual: rel });
         }
         ws.count_iteration()?;
