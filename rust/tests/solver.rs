@@ -527,3 +527,20 @@ fn imperfect_column_under_load_control_never_returns_the_complementary_branch() 
     }
     println!("imperfect column sweep: {solved} solved on the stable branch, {raised} raised");
 }
+
+#[test]
+fn very_stiff_members_converge_to_the_elastica_not_just_to_a_pessimistic_floor() {
+    // EA·L²/EI = 1e12 and 1e14: the float64 floor of the residual is near 1e-3..1e-1 of the
+    // load, and the floor estimate is an upper bound, so a state is accepted there only once
+    // Newton stops improving; stopping at the first iterate under the estimate left the tip
+    // 1.3e-3 off at PL²/EI = 3. Reference: Bisshopp & Drucker, PL²/EI = 1.
+    for ea in [1e12, 1e14] {
+        let model = cantilever(32, ea);
+        let f = tip_load(&model, [0.0, -1.0, 0.0]);
+        let path = solve(&model, &f, &LoadControl::default()).unwrap();
+        let tip = &path.states.last().unwrap()[3 * 32..];
+        assert!((tip[0] + 0.05643).abs() < 2e-5, "EA={ea:e}: u = {}", tip[0]);
+        assert!((tip[1] + 0.30172).abs() < 2e-5, "EA={ea:e}: w = {}", tip[1]);
+        assert!((tip[2] + 0.46135).abs() < 2e-5, "EA={ea:e}: θ = {}", tip[2]);
+    }
+}

@@ -438,7 +438,10 @@ pub fn newton_fixed_load(
         if !rel.is_finite() {
             return Err(StepFailure::NotFinite);
         }
-        let at_floor = at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
+        // At the floor and no longer improving (stagnated): Newton still converging is
+        // let go on, since the floor estimate is an upper bound.
+        let stagnated = it >= 2 && rel >= 0.5 * ws.history[it - 1];
+        let at_floor = stagnated && at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
         let converged = |it: usize| StepStats {
             iterations: it,
             residual: rel,
