@@ -12,6 +12,7 @@ from .errors import (
     ConvergenceError,
     FinRayError,
     FinRayWarning,
+    CriticalPointError,
     FinrayError,
     GeometryError,
     MechanismError,
@@ -22,6 +23,7 @@ from .errors import (
     PoorFitError,
     PoorFitWarning,
     SceneError,
+    WorkLimitError,
 )
 from .batch import solve_batch, solve_designs, solve_load_cases
 from .finray import FinRay
@@ -62,6 +64,8 @@ __all__ = [
     "OptionsError",
     "MechanismError",
     "ConvergenceError",
+    "CriticalPointError",
+    "WorkLimitError",
     "ObservabilityError",
     "ContactError",
     "MissingDependencyError",

@@ -292,12 +292,23 @@ fn shallow_arch_bifurcates_before_its_limit_point() {
         bif.push(c1.load_factor);
         lim.push(c2.load_factor);
         if n == 40 {
-            // Load control to a load between the two passes the bifurcation unnoticed
-            // (it converges on the symmetric branch), except for the pivot count.
+            // Load control to a load between the two used to pass the bifurcation unnoticed
+            // (converging on the unstable symmetric branch, one negative eigenvalue). Now it
+            // stops at the bifurcation with a named error, the stable path kept: its last
+            // state lies just below the located bifurcation load, within the cut step.
             let target = 0.5 * (c1.load_factor + c2.load_factor);
             let fl: Vec<f64> = f.iter().map(|v| v * target).collect();
-            let p = load::solve(&m, &fl, &LoadControl::default()).unwrap();
-            assert_eq!(*p.negative_pivots.last().unwrap(), Some(1));
+            let ctl = LoadControl::default();
+            let err = load::solve(&m, &fl, &ctl).unwrap_err();
+            assert!(
+                matches!(err.error, Error::CriticalPoint(_)),
+                "{}",
+                err.error
+            );
+            let last = *err.path.load_factors.last().unwrap() * target;
+            assert!(last < c1.load_factor, "{last} vs {}", c1.load_factor);
+            assert!(c1.load_factor - last < 4.0 * ctl.min_step * target);
+            assert!(err.path.negative_pivots.iter().all(|k| *k == Some(0)));
         }
     }
     println!("shallow arch bifurcation loads (n = 20, 40, 80): {bif:?}, limits {lim:?}");
@@ -623,5 +634,283 @@ fn roorda_frame_buckles_at_its_exact_load_and_follows_the_falling_branch() {
     let drops: Vec<f64> = [1e5, 1e6, 1e7].iter().map(|a| perfect - load(*a)).collect();
     for w in drops.windows(2) {
         assert!((2.8..3.4).contains(&(w[0] / w[1])), "drops {drops:?}");
+    }
+}
+
+#[test]
+fn max_load_factor_below_a_crossed_bifurcation_lands_on_the_straight_column() {
+    // Perfect column, critical load π²/4 ≈ 2.467 (n = 16: 2.4684). Asked for λmax below it
+    // with a first step that jumps past it: the returned end is λmax on the primary
+    // (straight, stable) path, where the closed form is u_tip = −λ L/EA, w_tip = 0.
+    let n = 16;
+    let m = column(n);
+    let f = point_load(&m, n, [-1.0, 0.0, 0.0]);
+    for lmax in [2.0, 2.2, 2.4, 2.46] {
+        let ctl = ArcLengthControl {
+            initial_load_step: 1.75,
+            max_load_factor: lmax,
+            ..Default::default()
+        };
+        let t = arclength::solve(&m, &f, &ctl).unwrap();
+        assert_eq!(t.stop, Some(StopReason::MaxLoadFactor));
+        let last = t.path.states.last().unwrap();
+        let lam = *t.path.load_factors.last().unwrap();
+        assert_eq!(lam, lmax, "λ = {lam}");
+        assert_eq!(*t.path.negative_pivots.last().unwrap(), Some(0));
+        assert!(t.critical.is_empty(), "{:?}", t.critical.len());
+        assert!(
+            (last[3 * n] + lmax / 1e7).abs() < 1e-12,
+            "u {}",
+            last[3 * n]
+        );
+        assert!(last[3 * n + 1].abs() < 1e-9, "w {}", last[3 * n + 1]);
+        for l in &t.path.load_factors {
+            assert!(*l <= lmax);
+        }
+    }
+}
+
+#[test]
+fn max_load_factor_below_a_limit_point_is_not_overshot() {
+    // Lee's frame (limit 1.8557 for the rod; n = 2 and 4 per 24: 1.866 / 1.858) asked for
+    // 1.855, and the 215° arch (n = 40: limit 901.3) asked for 900, with first steps that
+    // jump past the limit: the path ends at λmax on the stable primary path, no critical
+    // point reported (it lies beyond λmax). Before: 1.8643 / 1.8659 / 1.8585 on the unstable
+    // branch, or 1.855 again after two critical points; the arch 901.13.
+    let mut cases = vec![];
+    for n in [2usize, 4] {
+        for step in [0.05, 0.1, 0.2, 1.0] {
+            let (m, ln) = lee_frame(n);
+            let f = point_load(&m, ln, [0.0, -1.0, 0.0]);
+            cases.push((m, f, 1.855, step));
+        }
+    }
+    let (am, crown) = arch(
+        100.0,
+        107.5f64.to_radians(),
+        40,
+        1e6,
+        100.0,
+        1.0,
+        CLAMP,
+        PIN,
+    );
+    let af = point_load(&am, crown, [0.0, -1.0, 0.0]);
+    cases.push((am, af, 900.0, 300.0));
+    for (model, load, lmax, step) in &cases {
+        let ctl = ArcLengthControl {
+            initial_load_step: *step,
+            max_load_factor: *lmax,
+            max_steps: 600,
+            ..Default::default()
+        };
+        let t = arclength::solve(model, load, &ctl).unwrap();
+        let what = format!("λmax {lmax}, step {step}");
+        assert_eq!(t.stop, Some(StopReason::MaxLoadFactor), "{what}");
+        assert_eq!(*t.path.load_factors.last().unwrap(), *lmax, "{what}");
+        assert!(t.path.load_factors.iter().all(|l| l <= lmax), "{what}");
+        assert!(t.critical.is_empty(), "{what}");
+        assert!(
+            t.path.negative_pivots.iter().all(|n| *n == Some(0)),
+            "{what}"
+        );
+    }
+}
+
+#[test]
+fn a_reference_load_whose_linear_response_overflows_is_a_named_error() {
+    // A reference load of 1e200 used to run for minutes (s0 = inf, every step NaN).
+    let m = column(8);
+    let f = point_load(&m, 8, [0.0, -1e200, 0.0]);
+    let t0 = std::time::Instant::now();
+    let err = arclength::solve(&m, &f, &ArcLengthControl::default()).unwrap_err();
+    assert!(matches!(err.error, Error::InvalidInput(_)), "{}", err.error);
+    assert!(t0.elapsed().as_secs_f64() < 1.0);
+}
+
+#[test]
+fn load_control_past_the_toggle_limit_point_raises_instead_of_returning_the_snapped_state() {
+    // Williams' toggle (clamped), n = 4 per member: limit load 35.66 (arc length, checked
+    // in williams_toggle_snaps_through_at_the_exact_rod_limit_load). Load control to 40 used
+    // to return the post-snap state; the README says it raises beyond a limit point.
+    let (b, h, e) = (0.753, 0.243, 10.3e6);
+    let n = 4;
+    let fr = polyline(&[[-12.943, 0.0], [0.0, 0.386], [12.943, 0.0]], &[n, n]);
+    let last = fr.nodes.len() - 1;
+    let m = model(
+        &fr,
+        e,
+        b * h,
+        b * h.powi(3) / 12.0,
+        &[(0, CLAMP), (last, CLAMP)],
+    );
+    let fv = point_load(&m, n, [0.0, -1.0, 0.0]);
+    let t = arclength::solve(&m, &fv, &arc_to_critical(2.0, 1e4, 1)).unwrap();
+    let limit = t.critical[0].load_factor;
+    for incr in [Some(1), Some(10), None] {
+        let f40: Vec<f64> = fv.iter().map(|v| v * 40.0).collect();
+        let ctl = LoadControl {
+            increments: incr,
+            ..Default::default()
+        };
+        match load::solve(&m, &f40, &ctl) {
+            Ok(p) => panic!(
+                "increments {incr:?}: returned apex w = {}",
+                p.states.last().unwrap()[3 * n + 1]
+            ),
+            Err(err) => {
+                assert!(
+                    matches!(err.error, Error::CriticalPoint(_) | Error::Convergence(_)),
+                    "{}",
+                    err.error
+                );
+                let reached = *err.path.load_factors.last().unwrap() * 40.0;
+                assert!(reached <= limit, "{reached} > {limit}");
+            }
+        }
+    }
+}
+
+#[test]
+fn displacement_control_of_a_dof_with_almost_no_linear_response_stays_on_the_path() {
+    // The horizontal displacement of Lee's frame's loaded point (linear ratio u/v = 2.6e-4):
+    // at 94 or 200 increments the steps used to take the λ < 0 root (a constraint root off
+    // the path) and return "converged" paths with λ up to 8.6e4, or fail. Now a step far off
+    // its tangent predictor in (Δu, Δλ) is cut: every increment count gives the same path,
+    // whose maximum is the limit load (shooting, rod: 1.855673; this mesh 1.8659) and whose
+    // minimum past the snap-back is −0.961 (rod −0.941443 + mesh error, arc length −0.9610).
+    let (m, ln) = lee_frame(2);
+    let f = point_load(&m, ln, [0.0, -1.0, 0.0]);
+    let (t, _) = lee_trace(2, 2.5);
+    let limit = t.critical[0].load_factor;
+    for target in [40.0, 60.0, 90.0] {
+        for incr in [94usize, 200, 2000] {
+            let ctl = DisplacementControl {
+                dof: 3 * ln,
+                target,
+                increments: incr,
+                ..Default::default()
+            };
+            let tr = displacement::solve(&m, &f, &ctl).unwrap();
+            let mx = tr
+                .path
+                .load_factors
+                .iter()
+                .cloned()
+                .fold(f64::MIN, f64::max);
+            let mn = tr
+                .path
+                .load_factors
+                .iter()
+                .cloned()
+                .fold(f64::MAX, f64::min);
+            let what = format!("target {target}, increments {incr}");
+            assert!(mx <= 1.8660 && mx > 1.8650, "{what}: max {mx}");
+            assert!(
+                (mx - limit).abs() < 1e-4 * limit,
+                "{what}: {mx} vs limit {limit}"
+            );
+            assert!(mn > -0.9620, "{what}: min {mn}");
+        }
+    }
+}
+
+#[test]
+fn displacement_control_into_a_snap_back_raises_instead_of_jumping_branch() {
+    // Lee's frame, v of the loaded point driven to −100 with 140 increments: v turns back at
+    // −61.1 (snap-back). The solve used to jump branch there and report a spurious limit at
+    // λ = −0.94 (the true minimum, −0.961 for this mesh, lies on the skipped loop). Now it
+    // raises at the turning point, keeping the path up to it, whose only critical point is
+    // the first limit (1.8659).
+    let (m, ln) = lee_frame(2);
+    let f = point_load(&m, ln, [0.0, -1.0, 0.0]);
+    for incr in [140usize, 400] {
+        let ctl = DisplacementControl {
+            dof: 3 * ln + 1,
+            target: -100.0,
+            increments: incr,
+            ..Default::default()
+        };
+        let err = displacement::solve(&m, &f, &ctl).unwrap_err();
+        assert!(matches!(err.error, Error::Convergence(_)), "{}", err.error);
+        assert!(err.error.to_string().contains("arc-length"));
+        let v_last = err.trace.path.states.last().unwrap()[3 * ln + 1];
+        assert!((v_last + 61.11).abs() < 0.05, "v = {v_last}");
+        assert_eq!(err.trace.critical.len(), 1);
+        let c = &err.trace.critical[0];
+        assert_eq!(c.kind, CriticalKind::Limit);
+        assert!((c.load_factor - 1.8659).abs() < 1e-3, "{}", c.load_factor);
+    }
+}
+
+#[test]
+fn nearly_inextensible_arch_minimum_is_a_limit_point_for_any_step() {
+    // 215° arch, EA = 1e11, 20 elements: the load maximum and the minimum past collapse
+    // (mode-load alignment 0.155 and 0.10) are limit points; with small arc steps the minimum
+    // used to be reported as a bifurcation. A mode aligned with the load is never one.
+    let (am, crown) = arch(100.0, 107.5f64.to_radians(), 20, 1e6, 1e5, 1.0, CLAMP, PIN);
+    let af = point_load(&am, crown, [0.0, -1.0, 0.0]);
+    for ds in [1e-3, 3e-4, 1e-4] {
+        let ctl = ArcLengthControl {
+            arc_length: Some(ds),
+            max_arc_ratio: 1.0,
+            max_arc_length: 0.002,
+            max_load_factor: 1e4,
+            max_steps: 20_000,
+            critical: CriticalOptions {
+                max_critical: Some(2),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let t = arclength::solve(&am, &af, &ctl).unwrap();
+        assert_eq!(t.critical.len(), 2, "ds = {ds}");
+        for c in &t.critical {
+            assert!(c.load_alignment > 0.05, "ds = {ds}: {}", c.load_alignment);
+            assert_eq!(c.kind, CriticalKind::Limit, "ds = {ds}: {}", c.load_factor);
+        }
+        assert!(t.critical[1].load_factor < 0.0);
+    }
+}
+
+#[test]
+fn load_control_under_stiffness_contrast_costs_about_what_arc_length_does() {
+    // Neighbouring elements alternate E 1 : c. Load control used to take 249 cuts at c = 1e2,
+    // 24,378 cuts / 128,672 iterations at c = 1e4 and fail at 1e6: its divergence test
+    // compared the residual after the tangent predictor (legitimately far above the load:
+    // axial strains of the rotated stiff members) with the load itself. Target: within
+    // 3× of arc length's iterations up to c = 1e8, and the same end state.
+    let n = 32;
+    let f = polyline(&[[0.0, 0.0], [1.0, 0.0]], &[n]);
+    for c in [1e2, 1e4, 1e6, 1e8] {
+        let e: Vec<f64> = (0..n).map(|k| if k % 2 == 0 { 1.0 } else { c }).collect();
+        let mut fixed = vec![[false; 3]; n + 1];
+        fixed[0] = [true; 3];
+        let m = Model::new(ModelSpec {
+            nodes: f.nodes.clone(),
+            elements: f.elements.clone(),
+            e,
+            area: vec![1e4; n],
+            inertia: vec![1.0; n],
+            fixed,
+            releases: vec![],
+        })
+        .unwrap();
+        let fv = point_load(&m, n, [0.0, -3.0, 0.0]);
+        let p = load::solve(&m, &fv, &LoadControl::default()).unwrap();
+        let t = arclength::solve(&m, &fv, &ArcLengthControl::default()).unwrap();
+        assert!(
+            p.n_iterations <= 3 * t.path.n_iterations,
+            "c = {c:e}: load {} vs arc {} iterations",
+            p.n_iterations,
+            t.path.n_iterations
+        );
+        let (a, b) = (p.states.last().unwrap(), t.path.states.last().unwrap());
+        for d in 0..3 {
+            assert!(
+                (a[3 * n + d] - b[3 * n + d]).abs() < 1e-7,
+                "c = {c:e}, dof {d}"
+            );
+        }
     }
 }

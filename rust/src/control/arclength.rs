@@ -52,6 +52,10 @@ pub struct ArcLengthControl {
     pub max_path_length: f64,
     /// stop when |state[dof]| reaches the limit: (global dof, limit)
     pub watch: Option<(usize, f64)>,
+    /// a converged step whose increment makes an angle with its tangent predictor whose
+    /// cosine is below this is a jump (to a remote branch, e.g. from a first step too large
+    /// for the structure) and is cut, the first step included
+    pub min_predictor_cos: f64,
     pub critical: CriticalOptions,
     pub newton: NewtonOptions,
 }
@@ -71,6 +75,7 @@ impl Default for ArcLengthControl {
             min_load_factor: f64::NEG_INFINITY,
             max_path_length: f64::INFINITY,
             watch: None,
+            min_predictor_cos: 0.5,
             critical: CriticalOptions::default(),
             newton: NewtonOptions::default(),
         }
@@ -131,6 +136,12 @@ impl ArcLengthControl {
             return bad(format!(
                 "max_path_length must be > 0, got {}",
                 self.max_path_length
+            ));
+        }
+        if !(self.min_predictor_cos >= -1.0 && self.min_predictor_cos < 1.0) {
+            return bad(format!(
+                "min_predictor_cos must be in [-1, 1), got {}",
+                self.min_predictor_cos
             ));
         }
         if let Some((dof, lim)) = self.watch {
@@ -225,6 +236,13 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult
     } = start(model, fref, ctl.validate(model))?;
     b.solve_load(&mut ws);
     let s0 = wdot(&b.w2, &b.duf, &b.duf);
+    if !(s0.is_finite() && s0 > 0.0) {
+        let msg = format!(
+            "the linear response to the reference load (weighted norm² {s0:e}) is not a finite              positive number: the reference load (norm {fref_norm:e}) is too large or too small              for float64; scale it to the order of the expected loads"
+        );
+        return Err(fail(Error::InvalidInput(msg), trace, &mut ws, 0.0, fref));
+    }
+    b.load_weight2 = s0;
     let psi2 = ctl.psi * ctl.psi * s0;
     let ds0 = ctl
         .arc_length
@@ -376,6 +394,10 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
             let dot = wdot(&b.w2, &b.du, &ref_du) + psi2 * dl * ref_dl;
             if trace.path.states.len() > 1 && dot < 0.0 {
                 Err(super::continuation::CorrectorFailure::NoRoot)
+            } else if conv.predictor_cos < ctl.min_predictor_cos {
+                Err(super::continuation::CorrectorFailure::Jumped {
+                    cos: conv.predictor_cos,
+                })
             } else {
                 Ok(conv)
             }
@@ -383,6 +405,9 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
         let conv = match outcome {
             Ok(c) => c,
             Err(why) => {
+                if let Some(e) = why.hard_stop() {
+                    return Err(fail(e, trace, &mut ws, lambda, fref));
+                }
                 trace.path.n_cuts += 1;
                 factorized = false;
                 ds *= 0.5;
@@ -410,7 +435,7 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
             })
         };
         factorized = true;
-        if let Some(cp) = watch.check(
+        let located = watch.check(
             &mut ws,
             &mut b,
             &start,
@@ -421,16 +446,31 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
             fref,
             fref_norm,
             &ctl.newton,
-        ) {
-            trace.critical.push(cp);
+        );
+        if located.is_some() {
             factorized = false;
         }
-        // Landing exactly on the maximum load factor.
+        // Landing exactly on the maximum load factor. The step reached it if its end or its
+        // critical point (a load maximum inside the step) is at or above it; when the
+        // critical point is at or above λmax, λmax comes first on the path and the landing
+        // must keep the inertia of the step's start (the primary path, before the point).
         let mut new_lambda = conv.lambda;
         let mut iterations = conv.iterations;
         let mut residual = conv.residual;
-        let crossed_max = conv.lambda >= ctl.max_load_factor && lambda < ctl.max_load_factor;
+        let lambda_top = located
+            .as_ref()
+            .map_or(conv.lambda, |cp| cp.load_factor.max(conv.lambda));
+        let crossed_max = lambda < ctl.max_load_factor && lambda_top >= ctl.max_load_factor;
+        let mut keep_critical = located.is_some();
         if crossed_max {
+            let before_critical = located
+                .as_ref()
+                .is_some_and(|cp| cp.load_factor >= ctl.max_load_factor);
+            let want = if before_critical {
+                watch.negative()
+            } else {
+                new_neg
+            };
             let start = StepStart {
                 state: &state,
                 lambda,
@@ -439,7 +479,7 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
             };
             let mut land = state.clone();
             let c = LoadTarget(ctl.max_load_factor - lambda);
-            if let Ok(l) = corrector(
+            let landed = corrector(
                 &mut ws,
                 &mut b,
                 &start,
@@ -448,15 +488,46 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
                 fref_norm,
                 &c,
                 &ctl.newton,
-            ) {
-                if l.inertia.negative == new_neg {
+            );
+            factorized = false;
+            match landed {
+                Ok(l) if l.inertia.negative == want => {
                     trial.copy_from_slice(&land);
                     new_lambda = l.lambda;
                     iterations += l.iterations;
                     residual = l.residual;
+                    if before_critical {
+                        // the critical point lies beyond the returned path's end
+                        keep_critical = false;
+                        watch.set_end(&mut ws, want);
+                    }
+                }
+                other => {
+                    // Never return a state past λmax or off the path: cut and retry.
+                    trace.path.n_cuts += 1;
+                    ds *= 0.5;
+                    if ds < ds_min {
+                        let seen = match other {
+                            Ok(l) => format!(
+                                "it converged with {} negative eigenvalue(s), expected {want}",
+                                l.inertia.negative
+                            ),
+                            Err(why) => why.to_string(),
+                        };
+                        let msg = format!(
+                            "arc-length step from λ = {lambda:.6} could not land on max_load_factor = {}: {seen}; the arc length was cut to {ds:.2e} (minimum {ds_min:.2e})",
+                            ctl.max_load_factor
+                        );
+                        return Err(fail(Error::Convergence(msg), trace, &mut ws, lambda, fref));
+                    }
+                    continue;
                 }
             }
-            factorized = false;
+        }
+        if keep_critical {
+            if let Some(cp) = located {
+                trace.critical.push(cp);
+            }
         }
         trace.path.n_iterations += iterations;
         std::mem::swap(&mut state, &mut trial);

@@ -29,6 +29,20 @@ pub trait Constraint {
 pub enum CorrectorFailure {
     Newton(StepFailure),
     NoRoot,
+    /// converged far off the direction of its tangent predictor (cosine `cos`)
+    Jumped {
+        cos: f64,
+    },
+}
+
+impl CorrectorFailure {
+    /// A failure that ends the solve at once (interrupt, work budget).
+    pub fn hard_stop(&self) -> Option<Error> {
+        match self {
+            Self::Newton(s) => s.hard_stop(),
+            Self::NoRoot | Self::Jumped { .. } => None,
+        }
+    }
 }
 
 impl std::fmt::Display for CorrectorFailure {
@@ -36,6 +50,10 @@ impl std::fmt::Display for CorrectorFailure {
         match self {
             Self::Newton(s) => s.fmt(f),
             Self::NoRoot => write!(f, "the step constraint has no real solution"),
+            Self::Jumped { cos } => write!(
+                f,
+                "the step converged at an angle to its tangent predictor (cosine {cos:.2}): a jump to a remote branch"
+            ),
         }
     }
 }
@@ -48,6 +66,13 @@ pub struct Converged {
     pub lambda: f64,
     /// inertia of the tangent at the converged state
     pub inertia: Inertia,
+    /// cosine of the angle between the converged increment (Δu, Δλ) and the corrector's
+    /// first (tangent predictor) one, in the weighted norm with the load factor weighted by
+    /// [`Bordered::load_weight2`] (1 when either is zero): near 1 on a smooth path, small or
+    /// negative after a jump
+    pub predictor_cos: f64,
+    /// length of the converged increment over the predictor's, in the same norm
+    pub predictor_ratio: f64,
 }
 
 /// Buffers of the bordered corrector (free-dof vectors), allocated once per solve.
@@ -58,6 +83,13 @@ pub struct Bordered {
     pub w2: Vec<f64>,
     /// increment of the current step so far
     pub du: Vec<f64>,
+    /// the first (predictor) increment of the current step and its load-factor part
+    pub du_pred: Vec<f64>,
+    pub dl_pred: f64,
+    /// weight of the load factor in [`Converged::predictor_cos`] (s₀² = δu_Fᵀ W δu_F of the
+    /// undeformed structure for arc length: a load step weighs as much as its initial linear
+    /// response); 0 = displacements only
+    pub load_weight2: f64,
     pub dur: Vec<f64>,
     pub duf: Vec<f64>,
 }
@@ -69,6 +101,9 @@ impl Bordered {
             f_free: ws.free_dofs.iter().map(|&g| fref[g]).collect(),
             w2: ws.disp_weight.iter().map(|w| w * w).collect(),
             du: vec![0.0; nf],
+            du_pred: vec![0.0; nf],
+            dl_pred: 0.0,
+            load_weight2: 0.0,
             dur: vec![0.0; nf],
             duf: vec![0.0; nf],
         }
@@ -147,6 +182,9 @@ pub fn corrector(
         if !rel.is_finite() {
             return Err(Newton(StepFailure::NotFinite));
         }
+        if let Err(why) = ws.count_iteration() {
+            return Err(Newton(why));
+        }
         let inertia = if reuse {
             ws.last_inertia.unwrap_or_default()
         } else {
@@ -177,25 +215,30 @@ pub fn corrector(
             let c = b.dur[i] + dlam * b.duf[i];
             corr = corr.max(c.abs() * ws.disp_weight[i]);
         }
-        // A correction at round-off level cannot improve the residual any more (its
-        // floating-point floor with very stiff members): accept it, like load control does.
-        let state_norm = ws
-            .free_dofs
-            .iter()
-            .zip(&ws.disp_weight)
-            .map(|(&g, w)| (trial[g] * w).abs())
-            .fold(0.0, f64::max);
-        let roundoff = 64.0 * f64::EPSILON * (1.0 + state_norm);
+        // A residual at its float64 floor (very stiff members) cannot improve any more:
+        // accept it there, like load control does; never a residual above both.
+        let at_floor = super::at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
         if it > 0
-            && (rel <= opts.tol || corr <= roundoff)
+            && (rel <= opts.tol || at_floor)
             && corr <= opts.tol_disp
             && dlam.abs() <= opts.tol_disp * lam_scale.max(f64::MIN_POSITIVE)
         {
+            let lw = b.load_weight2;
+            let pp = wdot(&b.w2, &b.du_pred, &b.du_pred) + lw * b.dl_pred * b.dl_pred;
+            let dd = wdot(&b.w2, &b.du, &b.du) + lw * dl * dl;
+            let predictor_cos = if pp > 0.0 && dd > 0.0 {
+                (wdot(&b.w2, &b.du_pred, &b.du) + lw * b.dl_pred * dl) / (pp * dd).sqrt()
+            } else {
+                1.0
+            };
+            let predictor_ratio = if pp > 0.0 { (dd / pp).sqrt() } else { 1.0 };
             return Ok(Converged {
                 iterations: it,
                 residual: rel,
                 lambda,
                 inertia,
+                predictor_cos,
+                predictor_ratio,
             });
         }
         if it == opts.max_iter {
@@ -210,6 +253,10 @@ pub fn corrector(
             b.du[i] += b.dur[i] + dlam * b.duf[i];
         }
         dl += dlam;
+        if it == 0 {
+            b.du_pred.copy_from_slice(&b.du);
+            b.dl_pred = dl;
+        }
         for (i, &g) in ws.free_dofs.iter().enumerate() {
             trial[g] = start.state[g] + b.du[i];
         }

@@ -19,6 +19,9 @@ use super::continuation::{
 };
 use super::{NewtonOptions, Workspace};
 
+/// A critical point whose mode has |φᵀF|/(‖φ‖‖F‖) at least this is a limit point.
+pub const LIMIT_ALIGNMENT: f64 = 1e-2;
+
 /// Options of critical-point handling.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CriticalOptions {
@@ -238,6 +241,16 @@ impl CriticalWatch {
         ))
     }
 
+    /// The end of the step last checked was replaced (a landing re-solve) by a state with
+    /// `negative` negative pivots whose tangent `ws` has just factorized.
+    pub fn set_end(&mut self, ws: &mut Workspace, negative: usize) {
+        self.next_negative = negative;
+        if self.opts.detect {
+            self.next_mode.copy_from_slice(&self.mode);
+            self.next_mu = smallest_eigenpair(ws, &mut self.next_mode, &mut self.scratch);
+        }
+    }
+
     /// The step last checked is accepted: its end becomes the last accepted state.
     pub fn commit(&mut self) {
         self.negative = self.next_negative;
@@ -346,7 +359,11 @@ pub fn locate(
     // mode's alignment with the load does.
     let (la, lb, lp) = (br.start.lambda, br.end.lambda, best.lambda);
     let lam_tol = 1e-12 * la.abs().max(lb.abs()).max(br.start.lambda_peak);
-    let kind = if (lp - la).abs() > lam_tol && (lp - lb).abs() > lam_tol {
+    let kind = if alignment >= LIMIT_ALIGNMENT {
+        // a mode this aligned with the load is no bifurcation, whatever the bracket says
+        // (round-off pollutes φᵀF near a bifurcation only to ~1e-4)
+        CriticalKind::Limit
+    } else if (lp - la).abs() > lam_tol && (lp - lb).abs() > lam_tol {
         if (lp - la) * (lp - lb) > 0.0 {
             CriticalKind::Limit
         } else {

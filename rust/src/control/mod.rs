@@ -10,18 +10,40 @@ pub mod branch;
 pub mod continuation;
 pub mod critical;
 pub mod displacement;
+pub mod interrupt;
 pub mod load;
 pub mod prescribed;
 
-use crate::assembly::assemble;
+use crate::assembly::assemble_with_floor;
 use crate::error::{dof_name, Error};
 use crate::linalg::{FactorError, Factorization, Inertia};
 use crate::model::{Model, NOT_FREE};
 
+/// A residual below `ROUNDOFF_FACTOR · ε · (f_roundoff + |λ|·‖F‖)` is at its float64
+/// floor (see [`crate::assembly::assemble_with_floor`] for `f_roundoff`, the round-off scale
+/// of the internal force): the state is accepted there even above `tol`, and the residual
+/// reached is reported with it (never above [`MAX_FLOOR_RESIDUAL`]).
+pub const ROUNDOFF_FACTOR: f64 = 4.0;
+
+/// Whatever its floor, a relative residual above this is never accepted: such a state is not
+/// an equilibrium to any useful accuracy (e.g. rotations of 1e12 rad, where sin θ is noise).
+/// Legitimate floors reach 1e-2: a 10⁴-element cantilever (L0 = 1e-4 L) stores its nodal
+/// displacements to ε·|w|, i.e. chord rotations to ε·|w|/L0, whose moments 6EI/L0·ε|w|/L0
+/// give shear forces of that size over L0 in every element; the state is still as accurate as
+/// float64 allows (the elastica to 1e-5 in the test), and its residual is reported.
+pub const MAX_FLOOR_RESIDUAL: f64 = 0.1;
+
+/// Is the residual `r` (relative `rel`) acceptable at its float64 floor `floor`?
+#[inline]
+pub fn at_roundoff_floor(r: f64, rel: f64, floor: f64) -> bool {
+    r <= floor && rel <= MAX_FLOOR_RESIDUAL
+}
+
 /// Tolerances of the equilibrium iterations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NewtonOptions {
-    /// relative residual: `‖R_free‖ ≤ tol · scale`, scale = max(‖λF‖, ‖F‖, ‖reactions‖)
+    /// relative residual: `‖R_free‖ ≤ tol · scale`, scale = max(‖λF‖, ‖reactions‖), or
+    /// `‖R_free‖` at its round-off floor ([`ROUNDOFF_FACTOR`]); never a residual above both
     pub tol: f64,
     /// the correction the next iteration would make (translations / model size, rotations in
     /// rad), max-norm, must be below this
@@ -122,6 +144,31 @@ pub enum StepFailure {
     TooLarge {
         predictor: f64,
     },
+    /// converged, but the number of negative tangent eigenvalues differs from the step
+    /// start's: the step crossed a critical point (or reached another branch)
+    InertiaChanged {
+        before: usize,
+        after: usize,
+    },
+    /// the total Newton iteration budget of the solve is spent
+    Budget {
+        iterations: usize,
+    },
+    /// the interrupt hook asked to stop ([`interrupt::with_interrupt`])
+    Interrupted,
+}
+
+impl StepFailure {
+    /// A failure that ends the solve at once (no step cut can help).
+    pub fn hard_stop(&self) -> Option<Error> {
+        match self {
+            Self::Interrupted => Some(Error::Interrupted),
+            Self::Budget { iterations } => Some(Error::Budget(format!(
+                "the solve used its budget of {iterations} Newton iterations (Workspace::max_total_iterations)"
+            ))),
+            _ => None,
+        }
+    }
 }
 
 impl std::fmt::Display for StepFailure {
@@ -143,6 +190,14 @@ impl std::fmt::Display for StepFailure {
                 f,
                 "the step's tangent predictor ({predictor:.2}, translations / model size or rad) exceeds max_predictor"
             ),
+            Self::InertiaChanged { before, after } => write!(
+                f,
+                "the step converged to a state with {after} negative tangent eigenvalue(s), the last accepted one had {before} (a critical point was crossed)"
+            ),
+            Self::Budget { iterations } => {
+                write!(f, "the budget of {iterations} Newton iterations is spent")
+            }
+            Self::Interrupted => write!(f, "interrupted"),
         }
     }
 }
@@ -156,6 +211,10 @@ pub struct StepStats {
     pub start_inertia: Option<Inertia>,
     /// weighted max-norm of the first correction (the tangent predictor), 0 if none
     pub first_correction: f64,
+    /// the negative-pivot count of an iterate's tangent that differed from the start's, if
+    /// any: Newton passed through a region of other stability on its way (a snap within
+    /// the step)
+    pub iterate_negative: Option<usize>,
 }
 
 /// All buffers of a solve. `fint`/`values` hold the internal force and tangent of `assembled`.
@@ -175,10 +234,25 @@ pub struct Workspace<'m> {
     pub disp_weight: Vec<f64>,
     /// is `fint`/`values` the assembly of the current trial state?
     pub assembled: bool,
+    /// round-off scale of `fint` at the assembled state [N] (see [`assemble_with_floor`])
+    pub fint_roundoff: f64,
     pub n_factorizations: usize,
     /// inertia of the last successful factorization
     pub last_inertia: Option<Inertia>,
+    /// counts assemblies; `factored_assembly` is its value when the factorization was made
+    /// (equal and `assembled`: the factorization is that of the assembled state)
+    assembly_count: u64,
+    factored_assembly: u64,
+    /// Newton iterations of every kind so far, and their limit: past it a step fails with
+    /// [`StepFailure::Budget`]
+    pub total_iterations: usize,
+    pub max_total_iterations: usize,
+    /// relative residuals of the last Newton attempt (for failure messages)
+    pub history: Vec<f64>,
 }
+
+/// Default of [`Workspace::max_total_iterations`].
+pub const DEFAULT_MAX_TOTAL_ITERATIONS: usize = 1_000_000;
 
 impl<'m> Workspace<'m> {
     pub fn new(model: &'m Model) -> Self {
@@ -204,17 +278,32 @@ impl<'m> Workspace<'m> {
             free_dofs,
             disp_weight,
             assembled: false,
+            fint_roundoff: 0.0,
             n_factorizations: 0,
             last_inertia: None,
+            assembly_count: 0,
+            factored_assembly: u64::MAX,
+            total_iterations: 0,
+            max_total_iterations: DEFAULT_MAX_TOTAL_ITERATIONS,
+            history: Vec::new(),
         }
     }
 
     /// Assemble internal force and tangent at `state` unless already done.
     pub fn assemble(&mut self, state: &[f64]) {
         if !self.assembled {
-            assemble(self.model, state, &mut self.fint, Some(&mut self.values));
+            self.fint_roundoff =
+                assemble_with_floor(self.model, state, &mut self.fint, &mut self.values);
             self.assembled = true;
+            self.assembly_count += 1;
         }
+    }
+
+    /// The float64 floor of `‖R_free‖` [N] at the assembled state and load factor `lambda`:
+    /// `ROUNDOFF_FACTOR · ε · (f_roundoff + |λ|·‖F‖)`. It vanishes with the state and the
+    /// load together, so a tiny load is not accepted far from its equilibrium.
+    pub fn residual_floor(&self, lambda: f64, fref_norm: f64) -> f64 {
+        ROUNDOFF_FACTOR * f64::EPSILON * (self.fint_roundoff + lambda.abs() * fref_norm)
     }
 
     /// Free-dof residual `R = F_int − λ F` into `self.residual`; returns (‖R‖, scale).
@@ -231,7 +320,9 @@ impl<'m> Workspace<'m> {
                 react2 += v * v;
             }
         }
-        let scale = (lambda.abs() * fref_norm).max(fref_norm).max(react2.sqrt());
+        // The load at this λ, not the total: a cut step is judged like a fresh solve of
+        // the same load (the same tolerance and the same divergence test).
+        let scale = (lambda.abs() * fref_norm).max(react2.sqrt());
         (r2.sqrt(), if scale > 0.0 { scale } else { 1.0 })
     }
 
@@ -240,7 +331,34 @@ impl<'m> Workspace<'m> {
         self.n_factorizations += 1;
         let res = self.factor.factorize(&self.values);
         self.last_inertia = res.ok();
+        self.factored_assembly = if res.is_ok() {
+            self.assembly_count
+        } else {
+            u64::MAX
+        };
         res
+    }
+
+    /// Factorize the assembled tangent unless the current factorization is already its own.
+    pub fn factorize_if_needed(&mut self) -> Result<Inertia, FactorError> {
+        match self.last_inertia {
+            Some(i) if self.assembled && self.factored_assembly == self.assembly_count => Ok(i),
+            _ => self.factorize(),
+        }
+    }
+
+    /// One more Newton iteration: fails when the budget is spent or the interrupt hook fired.
+    pub fn count_iteration(&mut self) -> Result<(), StepFailure> {
+        self.total_iterations += 1;
+        if self.total_iterations > self.max_total_iterations {
+            return Err(StepFailure::Budget {
+                iterations: self.max_total_iterations,
+            });
+        }
+        if interrupt::interrupted() {
+            return Err(StepFailure::Interrupted);
+        }
+        Ok(())
     }
 
     /// `delta = K⁻¹ (−residual)` with the last factorization; returns the weighted max-norm.
@@ -295,8 +413,10 @@ impl<'m> Workspace<'m> {
 }
 
 /// Equilibrium iterations at the fixed load factor `lambda`, starting from `state` (updated in
-/// place). Converged when the relative residual is below `tol` and the next correction (taken
-/// with the last factorization, so it costs one triangular solve) is below `tol_disp`.
+/// place). Converged when the next correction (taken with the last factorization, so it
+/// costs one triangular solve) is below `tol_disp` and the residual is below `tol` relative
+/// to the load scale, or at its round-off floor ([`Workspace::residual_floor`]). A residual
+/// above both is never accepted, whatever the size of the correction.
 pub fn newton_fixed_load(
     ws: &mut Workspace,
     state: &mut [f64],
@@ -308,36 +428,34 @@ pub fn newton_fixed_load(
     let mut first_residual = f64::NAN;
     let mut start_inertia = None;
     let mut first_correction = 0.0;
-    // A correction this small changes the state only at round-off level: the residual then
-    // sits at its floating-point floor (stiff, slender members) and cannot improve.
-    let state_norm = |state: &[f64], ws: &Workspace| -> f64 {
-        ws.free_dofs
-            .iter()
-            .zip(&ws.disp_weight)
-            .map(|(&g, w)| (state[g] * w).abs())
-            .fold(0.0, f64::max)
-    };
+    let mut iterate_negative = None;
+    ws.history.clear();
     for it in 0..=opts.max_iter {
         ws.assemble(state);
         let (r, scale) = ws.residual(lambda, fref, fref_norm);
         let rel = r / scale;
+        ws.history.push(rel);
         if !rel.is_finite() {
             return Err(StepFailure::NotFinite);
         }
+        // At the floor and no longer improving (stagnated): Newton still converging is
+        // let go on, since the floor estimate is an upper bound.
+        let stagnated = it >= 2 && rel >= 0.5 * ws.history[it - 1];
+        let at_floor = stagnated && at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
         let converged = |it: usize| StepStats {
             iterations: it,
             residual: rel,
             start_inertia,
             first_correction,
+            iterate_negative,
         };
-        if rel <= opts.tol && it == 0 {
+        if it == 0 && (rel <= opts.tol || r == 0.0) {
             return Ok(converged(0));
         }
         if it > 0 {
             // The correction the next iteration would make, with the last factorization.
-            let roundoff = 64.0 * f64::EPSILON * (1.0 + state_norm(state, ws));
             match ws.correction() {
-                Some(next) if next <= opts.tol_disp && (rel <= opts.tol || next <= roundoff) => {
+                Some(next) if next <= opts.tol_disp && (rel <= opts.tol || at_floor) => {
                     return Ok(converged(it))
                 }
                 Some(_) => {}
@@ -347,15 +465,30 @@ pub fn newton_fixed_load(
         if it == opts.max_iter {
             return Err(StepFailure::MaxIterations { residual: rel });
         }
-        if it == 0 {
+        // Divergence is judged against the residual after the first correction, as in the
+        // bordered corrector: with stiff members (high stiffness contrast) the tangent
+        // predictor's residual is legitimately far above the load (axial strains of the
+        // rotated stiff members), and Newton converges from there.
+        if it == 1 {
             first_residual = rel;
-        } else if rel > 1e6 * first_residual.max(opts.tol) || rel > 1e12 {
+        } else if it > 1
+            && (rel > 1e6 * first_residual.max(opts.tol) || rel > 1e12 * first_residual.max(1.0))
+        {
             return Err(StepFailure::Diverged { residual: rel });
         }
-        match ws.factorize() {
+        ws.count_iteration()?;
+        // The start state's factorization is reused when the caller left it in place.
+        let factored = if it == 0 {
+            ws.factorize_if_needed()
+        } else {
+            ws.factorize()
+        };
+        match factored {
             Ok(inertia) => {
                 if it == 0 {
                     start_inertia = Some(inertia);
+                } else if start_inertia.is_some_and(|s| s.negative != inertia.negative) {
+                    iterate_negative = Some(inertia.negative);
                 }
             }
             Err(FactorError::Singular { free_dof, .. }) => {

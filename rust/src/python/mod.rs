@@ -41,12 +41,22 @@ pub(crate) fn to_py_err(
             Error::Mechanism { node, dof, .. } => errors
                 .getattr("MechanismError")?
                 .call1((msg, *node, *dof))?,
-            Error::Convergence(_) => {
+            Error::Convergence(_) | Error::CriticalPoint(_) | Error::Budget(_) => {
                 let partial = match (path, model) {
                     (Some(p), Some(m)) => path_dict(py, p, m)?.into_any(),
                     _ => py.None().into_bound(py),
                 };
-                errors.getattr("ConvergenceError")?.call1((msg, partial))?
+                let class = match e {
+                    Error::CriticalPoint(_) => "CriticalPointError",
+                    Error::Budget(_) => "WorkLimitError",
+                    _ => "ConvergenceError",
+                };
+                errors.getattr(class)?.call1((msg, partial))?
+            }
+            Error::Interrupted => {
+                return Ok(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+                    "finray_rs: solve interrupted (Ctrl-C)",
+                ))
             }
             Error::Unobservable(_) => errors.getattr("ObservabilityError")?.call1((msg,))?,
             Error::Contact(_) => errors.getattr("ContactError")?.call1((msg,))?,
@@ -55,6 +65,23 @@ pub(crate) fn to_py_err(
         Ok(PyErr::from_value(obj))
     };
     build().unwrap_or_else(|err| err)
+}
+
+/// Run a solve with the GIL released and Ctrl-C honoured: the core's interrupt hook
+/// ([`crate::control::interrupt`]) takes the GIL briefly, at most every 100 ms, to run the
+/// Python signal handlers; a pending KeyboardInterrupt stops the solve with
+/// `Error::Interrupted`, raised again as KeyboardInterrupt.
+pub(crate) fn detach_interruptible<T, F>(py: Python<'_>, f: F) -> T
+where
+    F: FnOnce() -> T + Send,
+    T: Send,
+{
+    py.detach(|| {
+        crate::control::interrupt::with_interrupt(
+            || Python::attach(|py| py.check_signals().is_err()),
+            f,
+        )
+    })
 }
 
 pub(crate) fn failure_to_py(py: Python<'_>, f: &Failure, model: &Model) -> PyErr {
@@ -287,7 +314,7 @@ impl PyModel {
         let ctl = load_control(
             increments, adaptive, tol, tol_disp, max_iter, min_step, max_jump,
         );
-        let result = py.detach(|| load::solve(model, &fref, &ctl));
+        let result = detach_interruptible(py, || load::solve(model, &fref, &ctl));
         match result {
             Ok(path) => path_dict(py, &path, model),
             Err(f) => Err(failure_to_py(py, &f, model)),

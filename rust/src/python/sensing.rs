@@ -41,6 +41,9 @@ fn in_frame(k: usize, e: Error) -> Error {
         Error::Unobservable(m) => Error::Unobservable(p(m)),
         Error::Contact(m) => Error::Contact(p(m)),
         Error::SelfContact(m) => Error::SelfContact(p(m)),
+        Error::CriticalPoint(m) => Error::CriticalPoint(p(m)),
+        Error::Budget(m) => Error::Budget(p(m)),
+        Error::Interrupted => Error::Interrupted,
         Error::Mechanism { node, dof, detail } => Error::Mechanism {
             node,
             dof,
@@ -79,7 +82,7 @@ fn solve_prescribed<'py>(
     let solver = py
         .detach(|| PrescribedSolver::new(&model, &dofs))
         .map_err(|e| err(py, e))?;
-    let result = py.detach(|| solver.solve(&values, &fref, &ctl));
+    let result = super::detach_interruptible(py, || solver.solve(&values, &fref, &ctl));
     match result {
         Ok(out) => {
             let d = path_dict(py, &out.path, solver.constrained())?;
