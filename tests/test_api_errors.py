@@ -78,12 +78,13 @@ def test_rust_errors_map_onto_the_hierarchy():
     # Every Error variant of the core is raised as a finray_rs.errors class by name.
     src = (PKG.parents[1] / "rust" / "src" / "python" / "mod.rs").read_text()
     body = src[src.index("fn to_py_err"): src.index("fn failure_to_py")]
-    names = set()
-    for token in body.split('getattr("')[1:]:
-        names.add(token.split('"')[0])
+    import re
+
+    # the classes named in getattr("...") calls and in the match arms that choose one
+    names = set(re.findall(r'"(\w+Error)"', body))
     assert names == {
         "ModelError", "GeometryError", "OptionsError", "MechanismError", "ConvergenceError",
-        "ObservabilityError", "ContactError",
+        "CriticalPointError", "WorkLimitError", "ObservabilityError", "ContactError",
     }
     for n in names:
         assert issubclass(getattr(fr, n), fr.FinRayError)

@@ -19,6 +19,7 @@ from finray_rs import (
     FinRay,
     FinrayError,
     Model,
+    OptionsError,
     WorkLimitError,
     solve_prescribed,
 )
@@ -129,8 +130,12 @@ def test_a_billion_increments_is_a_named_error_not_an_abort():
     m = cantilever()
     loads = np.zeros((m.n_nodes, 3))
     loads[-1, 1] = -1.0
-    with pytest.raises(WorkLimitError):
+    # beyond any count the API takes: refused at the boundary
+    with pytest.raises(OptionsError, match="increments"):
         m.solve(loads, increments=10**9)
+    # a count the API takes but the path could not store: refused by the core's work bound
+    with pytest.raises(WorkLimitError):
+        m.solve(loads, increments=10**6)
 
 
 def test_ctrl_c_stops_a_long_solve_within_a_second():

@@ -129,17 +129,19 @@ class ObjectSpec:
             reach = {"circle": self.sizes.get("radius", 0.0), "ellipse": self.sizes.get("a", 0.0),
                      "box": 0.5 * self.sizes.get("width", 0.0)}.get(self.shape, 0.0)
             x = -half - reach
-        pose = dict(x=x or 0.0, y=y or 0.0, angle=self.angle, motion=self.motion, friction=self.friction)
+        px, py = float(x or 0.0), float(y or 0.0)
+        a, m, mu = self.angle, self.motion, self.friction
         z = self.sizes
         if self.shape == "circle":
-            return contact.Circle(z["radius"], **pose)
+            return contact.Circle(z["radius"], x=px, y=py, angle=a, motion=m, friction=mu)
         if self.shape == "ellipse":
-            return contact.Ellipse(z["a"], z["b"], **pose)
+            return contact.Ellipse(z["a"], z["b"], x=px, y=py, angle=a, motion=m, friction=mu)
         if self.shape == "box":
-            return contact.Box(z["width"], z["height"], z.get("fillet", 0.0), **pose)
+            return contact.Box(z["width"], z["height"], z.get("fillet", 0.0), x=px, y=py, angle=a, motion=m,
+                               friction=mu)
         if self.shape == "half_plane":
-            return contact.HalfPlane(**pose)
-        return contact.Polygon(z["vertices"], **pose)
+            return contact.HalfPlane(x=px, y=py, angle=a, motion=m, friction=mu)
+        return contact.Polygon(z["vertices"], x=px, y=py, angle=a, motion=m, friction=mu)
 
 
 @dataclass(frozen=True)
@@ -248,8 +250,9 @@ def _load(table: Any, where: str) -> LoadCase:
 def _object(table: Any, where: str) -> ObjectSpec:
     t = _check_keys(table, _OBJECT_KEYS, where)
     shape = t.get("shape")
-    if shape not in _SHAPE_SIZES:
+    if not isinstance(shape, str) or shape not in _SHAPE_SIZES:
         _fail(f"{where}.shape", f"expected one of {', '.join(_SHAPE_SIZES)}, got {shape!r}")
+    assert isinstance(shape, str)
     sizes: dict = {}
     for key in _SHAPE_SIZES[shape]:
         if key not in t:
@@ -261,6 +264,7 @@ def _object(table: Any, where: str) -> ObjectSpec:
         v = t.get("vertices")
         if not isinstance(v, list) or len(v) < 3 or not all(isinstance(p, list) and len(p) == 2 for p in v):
             _fail(f"{where}.vertices", "expected at least 3 [x, y] pairs in m")
+        assert isinstance(v, list)
         sizes["vertices"] = [[_number(c, f"{where}.vertices[{i}]") for c in p] for i, p in enumerate(v)]
     at_node = None
     if "at_node" in t:
@@ -294,6 +298,7 @@ def parse_scene(data: dict, source: str = "scene") -> Scene:
     objects_raw = data.get("objects", [])
     if not isinstance(objects_raw, list):
         _fail(f"{source}.objects", "expected an array of [[objects]] tables")
+    assert isinstance(objects_raw, list)
     objects = [_object(t, f"{source}.objects[{k}]") for k, t in enumerate(objects_raw)]
     contact = _check_keys(data.get("contact", {}), {"travel", "steps"}, f"{source}.contact")
     if objects and "travel" not in contact:
