@@ -237,6 +237,17 @@ def test_max_allowable_force_over_the_design_study_is_consistent_with_load_contr
             assert all(int(n) == 0 for n in r.solution.negative_eigenvalues)
             continue
         found += 1
+        if r.kind == "self-contact":
+            # members touch before any critical point: just below the force the finger is
+            # stable and free of self-contact, just above it touches (checked on load-control
+            # solves, independently of the traced path)
+            from finray_rs.selfcontact import first_self_contact
+
+            below = f.solve(i, (1 - 1e-6) * r.force)
+            assert below.stable and first_self_contact(f, below.states[-1:]) is None
+            above = f.solve(i, (1 + 1e-6) * r.force)
+            assert first_self_contact(f, above.states[-1:]) is not None
+            continue
         assert r.kind in ("limit", "bifurcation") and r.force > 0
         assert f.solve(i, 0.98 * r.force).stable
         # Past it, load control never returns a stable state: it fails saying a limit

@@ -85,12 +85,16 @@ class MaxAllowableForce:
     Attributes:
         force: the force [N] (``math.inf`` when no critical point was met up to ``max_force``
             or the displacement limit).
-        kind: "limit" or "bifurcation" (None when not found).
+        kind: "limit" or "bifurcation"; "self-contact" when two members of the finger touch
+            (or a node passes below the base) before any critical point, the force then being
+            the largest force without it (to 1e-8 relative); None when none was found.
         node: the loaded node index.
         displacement: (2,) (u, w) [m] of the loaded node at the critical point (NaN if none).
         magnitude: sqrt(u² + w²) [m] there.
-        critical_point: the :class:`CriticalPoint` (None if none).
+        critical_point: the :class:`CriticalPoint` (None if none, or for "self-contact").
         solution: the traced path (force = load factor times ``reference_force``).
+        self_contact: the :class:`finray_rs.selfcontact.SelfContact` met first (its state
+            index is on ``solution``), or None.
     """
 
     force: float
@@ -100,11 +104,12 @@ class MaxAllowableForce:
     magnitude: float
     critical_point: CriticalPoint | None
     solution: Solution
+    self_contact: Any = None
 
     @property
     def found(self) -> bool:
-        """True when a critical point was found."""
-        return self.critical_point is not None
+        """True when a critical point (or a self-contact) was found."""
+        return self.critical_point is not None or self.kind == "self-contact"
 
 
 def _record_loads(d: dict, loads, distributed) -> dict:
@@ -338,8 +343,46 @@ def max_allowable_force(
         max_steps=max_steps,
         **options,
     )
+    hit = _self_contact_before(finray, sol)
+    if hit is not None:
+        lam, state = _bisect_self_contact(finray, i, ref, sol, hit.state)
+        uw = np.array(state[node, :2])
+        return MaxAllowableForce(lam * ref, "self-contact", node, uw, float(np.hypot(*uw)), None, sol, hit)
     if not sol.critical_points:
         return MaxAllowableForce(math.inf, None, node, np.full(2, np.nan), math.nan, None, sol)
     cp = sol.critical_points[0]
     uw = np.array(cp.state[node, :2])
     return MaxAllowableForce(cp.load_factor * ref, cp.kind, node, uw, float(np.hypot(*uw)), cp, sol)
+
+
+def _self_contact_before(finray, sol):
+    """The first self-contact on the traced path before its first critical point, or None.
+    Before the first critical point the load factor rises along the path."""
+    from .selfcontact import first_self_contact
+
+    hit = first_self_contact(finray, sol.states)
+    if hit is None or hit.state == 0:
+        return hit
+    if sol.critical_points and sol.load_factors[hit.state] > sol.critical_points[0].load_factor:
+        return None
+    if np.any(np.diff(sol.load_factors[: hit.state + 1]) <= 0):
+        return None  # past a turning point already: the critical point comes first
+    return hit
+
+
+def _bisect_self_contact(finray, i, ref, sol, k, rtol=1e-8):
+    """The largest load factor in (λ_{k-1}, λ_k] whose equilibrium (load control from the
+    unloaded state) has no self-contact, by bisection; returns (λ, state)."""
+    from .selfcontact import first_self_contact
+
+    lo, hi = float(sol.load_factors[k - 1]), float(sol.load_factors[k])
+    state = sol.states[k - 1]
+    loads = finray.point_load(i, ref)
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        u = finray.model.solve(loads * mid).displacements
+        if first_self_contact(finray, u[None]) is None:
+            lo, state = mid, u
+        else:
+            hi = mid
+    return lo, state
