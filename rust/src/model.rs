@@ -296,6 +296,20 @@ impl Model {
         ]
     }
 
+    /// The free index (or `NOT_FREE`) of each of element `k`'s six dofs.
+    pub fn element_free_index(&self, k: usize) -> [usize; 6] {
+        let [a, b] = self.elements[k].nodes;
+        let fi = &self.free_index;
+        [
+            fi[3 * a],
+            fi[3 * a + 1],
+            fi[3 * a + 2],
+            fi[3 * b],
+            fi[3 * b + 1],
+            fi[3 * b + 2],
+        ]
+    }
+
     /// Local state (chord, local rotations, N, M1, M2) of element `k`.
     pub fn local_state(&self, k: usize, state: &[f64]) -> LocalState {
         let el = &self.elements[k];

@@ -21,6 +21,35 @@ fn surface(m: &Model, side: f64, offset: f64) -> Surface {
     Surface::new(m, els).unwrap()
 }
 
+/// One body of `shape` at pose (x, y, angle) moving by (dx, dy) per metre of travel against
+/// the whole model's skin on `side` at `offset`.
+fn one_body(
+    m: &Model,
+    shape: Shape,
+    pose: [f64; 3],
+    motion: [f64; 2],
+    side: f64,
+    offset: f64,
+) -> ContactProblem<'_> {
+    let pose = Pose {
+        x: pose[0],
+        y: pose[1],
+        angle: pose[2],
+    };
+    let body = Body::new(shape, pose, 0.0).unwrap();
+    let motion = Motion {
+        dx: motion[0],
+        dy: motion[1],
+        dangle: 0.0,
+    };
+    ContactProblem::new(
+        m,
+        surface(m, side, offset),
+        vec![MovingBody { body, motion }],
+    )
+    .unwrap()
+}
+
 /// Total force the bodies exert on the structure, (Fx, Fy) [N], at state k.
 fn total_force(p: &ContactPath, k: usize) -> [f64; 2] {
     p.contacts[k].iter().fold([0.0, 0.0], |f, c| {
@@ -55,29 +84,14 @@ fn cylinder_between_nodes_gives_the_cantilever_stiffness_at_the_contact_point() 
     let f = polyline(&[[0.0, 0.0], [1.0, 0.0]], &[10]);
     let m = model(&f, 1.0, 1e7, 1.0, &[(0, CLAMP)]);
     let (a, r, h2, delta) = (0.75, 0.05, 0.005, 1e-5);
-    let body = Body::new(
-        Shape::Circle { radius: r },
-        Pose {
-            x: a,
-            y: h2 + r,
-            angle: 0.0,
-        },
-        0.0,
-    )
-    .unwrap();
-    let problem = ContactProblem::new(
+    let problem = one_body(
         &m,
-        surface(&m, 1.0, h2),
-        vec![MovingBody {
-            body,
-            motion: Motion {
-                dx: 0.0,
-                dy: -1.0,
-                dangle: 0.0,
-            },
-        }],
-    )
-    .unwrap();
+        Shape::Circle { radius: r },
+        [a, h2 + r, 0.0],
+        [0.0, -1.0],
+        1.0,
+        h2,
+    );
     let ctl = ContactControl {
         travel: delta,
         steps: 4,
@@ -112,29 +126,14 @@ fn sloping_cantilever_on_a_rising_table_touches_with_its_tip() {
     let end = [l * beta.cos(), 0.02 - l * beta.sin()];
     let f = polyline(&[[0.0, 0.02], end], &[n]);
     let m = model(&f, 1.0, 1e9, 1.0, &[(0, CLAMP)]);
-    let body = Body::new(
-        Shape::HalfPlane,
-        Pose {
-            x: 0.0,
-            y: end[1],
-            angle: 0.0,
-        },
-        0.0,
-    )
-    .unwrap();
-    let problem = ContactProblem::new(
+    let problem = one_body(
         &m,
-        surface(&m, -1.0, 0.0),
-        vec![MovingBody {
-            body,
-            motion: Motion {
-                dx: 0.0,
-                dy: 1.0,
-                dangle: 0.0,
-            },
-        }],
-    )
-    .unwrap();
+        Shape::HalfPlane,
+        [0.0, end[1], 0.0],
+        [0.0, 1.0],
+        -1.0,
+        0.0,
+    );
     let delta = 0.8 * 2.0 * beta * l / 3.0;
     let ctl = ContactControl {
         travel: delta,
@@ -164,25 +163,14 @@ fn sloping_cantilever_on_a_rising_table_touches_with_its_tip() {
 fn an_object_overlapping_the_finger_at_the_start_is_a_named_error() {
     let f = polyline(&[[0.0, 0.0], [1.0, 0.0]], &[4]);
     let m = model(&f, 1.0, 1e7, 1.0, &[(0, CLAMP)]);
-    let body = Body::new(
-        Shape::Circle { radius: 0.1 },
-        Pose {
-            x: 0.5,
-            y: 0.05,
-            angle: 0.0,
-        },
-        0.0,
-    )
-    .unwrap();
-    let problem = ContactProblem::new(
+    let problem = one_body(
         &m,
-        surface(&m, 1.0, 0.0),
-        vec![MovingBody {
-            body,
-            motion: Motion::default(),
-        }],
-    )
-    .unwrap();
+        Shape::Circle { radius: 0.1 },
+        [0.5, 0.05, 0.0],
+        [0.0, 0.0],
+        1.0,
+        0.0,
+    );
     let err = problem
         .solve(&ContactControl {
             travel: 0.01,
@@ -197,29 +185,14 @@ fn an_object_overlapping_the_finger_at_the_start_is_a_named_error() {
 fn an_object_that_never_touches_gives_zero_force() {
     let f = polyline(&[[0.0, 0.0], [1.0, 0.0]], &[4]);
     let m = model(&f, 1.0, 1e7, 1.0, &[(0, CLAMP)]);
-    let body = Body::new(
-        Shape::rounded_box(0.2, 0.1, 0.02).unwrap(),
-        Pose {
-            x: 0.5,
-            y: 1.0,
-            angle: 0.3,
-        },
-        0.0,
-    )
-    .unwrap();
-    let problem = ContactProblem::new(
+    let problem = one_body(
         &m,
-        surface(&m, 1.0, 0.0),
-        vec![MovingBody {
-            body,
-            motion: Motion {
-                dx: 1.0,
-                dy: 0.0,
-                dangle: 0.0,
-            },
-        }],
-    )
-    .unwrap();
+        Shape::rounded_box(0.2, 0.1, 0.02).unwrap(),
+        [0.5, 1.0, 0.3],
+        [1.0, 0.0],
+        1.0,
+        0.0,
+    );
     let p = problem
         .solve(&ContactControl {
             travel: 0.5,

@@ -413,16 +413,8 @@ impl<'m> ContactProblem<'m> {
     }
 
     fn element_free(&self, k: usize) -> [usize; 6] {
-        let [a, b] = self.model.elements()[self.surface.elements[k].element].nodes;
-        let fi = self.model.free_index();
-        [
-            fi[3 * a],
-            fi[3 * a + 1],
-            fi[3 * a + 2],
-            fi[3 * b],
-            fi[3 * b + 1],
-            fi[3 * b + 2],
-        ]
+        self.model
+            .element_free_index(self.surface.elements[k].element)
     }
 
     fn element_dofs(&self, k: usize, state: &[f64]) -> [f64; 6] {
