@@ -367,6 +367,8 @@ def _self_contact_before(finray, sol):
         return None
     if np.any(np.diff(sol.load_factors[: hit.state + 1]) <= 0):
         return None  # past a turning point already: the critical point comes first
+    if np.any(np.asarray(sol.negative_eigenvalues[: hit.state + 1]) != 0):
+        return None  # the tangent lost definiteness first
     return hit
 
 
@@ -380,7 +382,12 @@ def _bisect_self_contact(finray, i, ref, sol, k, rtol=1e-8):
     loads = finray.point_load(i, ref)
     while hi - lo > rtol * hi:
         mid = 0.5 * (lo + hi)
-        u = finray.model.solve(loads * mid).displacements
+        try:
+            u = finray.model.solve(loads * mid).displacements
+        except ConvergenceError:
+            # load control cannot reach mid (a critical point it resolves finer than the
+            # traced path): keep the bracket's lower end, a force verified on the path
+            break
         if first_self_contact(finray, u[None]) is None:
             lo, state = mid, u
         else:
