@@ -9,20 +9,7 @@ mod common;
 
 /// Cantilever along +x, L = 1, EI = 1, EA = `ea`, clamped at node 0, `n` elements.
 fn cantilever(n: usize, ea: f64) -> Model {
-    let nodes = (0..=n).map(|i| [i as f64 / n as f64, 0.0]).collect();
-    let elements = (0..n).map(|i| [i, i + 1]).collect();
-    let mut fixed = vec![[false; 3]; n + 1];
-    fixed[0] = [true; 3];
-    Model::new(ModelSpec {
-        nodes,
-        elements,
-        e: vec![1.0; n],
-        area: vec![ea; n],
-        inertia: vec![1.0; n],
-        fixed,
-        releases: vec![],
-    })
-    .unwrap()
+    inclined_cantilever(n, ea, 0.0, [0.0, 0.0])
 }
 
 fn tip_load(model: &Model, f: [f64; 3]) -> Vec<f64> {
@@ -184,13 +171,14 @@ fn default_finray_solves_and_pushes_toward_the_back_side() {
     assert!(sx.abs() < 1e-8 && sy.abs() < 1e-8, "{sx} {sy}");
 }
 
-/// Cantilever of length 1 at angle `phi` to the x axis, EI = 1, EA = `ea`, `n` elements.
-fn inclined_cantilever(n: usize, ea: f64, phi: f64) -> Model {
+/// Cantilever of length 1 from `origin` at angle `phi` to the x axis, EI = 1, EA = `ea`,
+/// clamped at node 0, `n` elements.
+fn inclined_cantilever(n: usize, ea: f64, phi: f64, origin: [f64; 2]) -> Model {
     let (s, c) = phi.sin_cos();
     let nodes = (0..=n)
         .map(|i| {
             let t = i as f64 / n as f64;
-            [0.3 + c * t, -0.2 + s * t]
+            [origin[0] + c * t, origin[1] + s * t]
         })
         .collect();
     let elements = (0..n).map(|i| [i, i + 1]).collect();
@@ -217,7 +205,7 @@ fn tiny_tip_loads_give_the_linear_deflection() {
     for &phi in &[0.0, 0.5, PI / 2.0, 2.0] {
         for &ea in &[1e4, 1e7] {
             for &p in &[1e-3, 1e-12, 1e-20] {
-                let model = inclined_cantilever(n, ea, phi);
+                let model = inclined_cantilever(n, ea, phi, [0.3, -0.2]);
                 let (s, c) = phi.sin_cos();
                 let f = tip_load(&model, [-s * p, c * p, 0.0]);
                 let ctl = LoadControl::default();
