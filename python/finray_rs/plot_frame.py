@@ -129,14 +129,9 @@ def plot(model, solution=None, *, loads=None, ax=None, scale: float = 1.0, color
         _draw_loads(ax, pos * _MM, lam * np.asarray(loads, dtype=float), 0.25 * size_mm)
     fixed = np.asarray(getattr(m, "fixed", np.zeros((len(nodes), 3), bool)))
     _draw_supports(ax, nodes * _MM, fixed, 7)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.autoscale_view()
-    ax.margins(0.08)
-    ax.set_xlabel("x [mm]" if scale == 1.0 else f"x [mm]  (displacements x{scale:g})")
-    ax.set_ylabel("y [mm]")
-    ax.grid(True, linewidth=0.4, alpha=0.5)
-    if title:
-        ax.set_title(title)
+    from .plotting import finish_frame_axes
+
+    finish_frame_axes(ax, scale, title, margin=0.08)
     ax.legend(loc="best", fontsize="small", framealpha=0.9)
     return fig
 

@@ -27,6 +27,19 @@ _MM = 1000.0
 _UNDEFORMED: dict = dict(color="0.62", linewidth=0.9, zorder=1)
 
 
+def finish_frame_axes(ax, scale: float, title: str | None, *, margin: float) -> None:
+    """Equal aspect, a margin, axis labels in mm (with the displacement scale), grid, title:
+    the common finish of the frame figures."""
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    ax.margins(margin)
+    ax.set_xlabel("x [mm]" if scale == 1.0 else f"x [mm]  (displacements x{scale:g})")
+    ax.set_ylabel("y [mm]")
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+    if title:
+        ax.set_title(title)
+
+
 def describe_finger(finray) -> str:
     """One-line description of a FinRay's parameters (see ``tables.finger_description``)."""
     return finger_description(
@@ -233,14 +246,7 @@ def plot_deformed(
                 # keep the arrow tail inside the autoscaled view
                 ax.update_datalim([tail])
 
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.autoscale_view()
-    ax.margins(0.06)
-    ax.set_xlabel("x [mm]" if scale == 1.0 else f"x [mm]  (displacements x{scale:g})")
-    ax.set_ylabel("y [mm]")
-    ax.grid(True, linewidth=0.4, alpha=0.5)
-    if title:
-        ax.set_title(title)
+    finish_frame_axes(ax, scale, title, margin=0.06)
     if legend:
         ax.legend(loc="upper right", fontsize="small", framealpha=0.9)
     return fig

@@ -440,6 +440,17 @@ fn a_loose_tol_disp_never_accepts_a_residual_far_above_the_tolerance() {
     }
 }
 
+/// Load control (default options) of `cantilever(n, ea)` under a transverse tip force `p`
+/// [N]: the path and the tip's final (u, w, θ).
+fn tip_under_load(n: usize, ea: f64, p: f64) -> (finray_rs::Path, [f64; 3]) {
+    let model = cantilever(n, ea);
+    let f = tip_load(&model, [0.0, p, 0.0]);
+    let path = solve(&model, &f, &LoadControl::default()).unwrap();
+    let s = path.states.last().unwrap();
+    let tip = [s[3 * n], s[3 * n + 1], s[3 * n + 2]];
+    (path, tip)
+}
+
 #[test]
 fn a_cut_step_converges_like_a_fresh_solve_of_the_same_load() {
     // PL²/EI = 1e6 used to fail on a cut step of 1.53 N that converges in 6 iterations as a
@@ -448,10 +459,7 @@ fn a_cut_step_converges_like_a_fresh_solve_of_the_same_load() {
     // the load: θ = −π/2, w = −L(1 + P/EA) and u = −L up to the root's bending boundary
     // layer of length √(EI/P) = 1e-3 L.
     let n = 32;
-    let model = cantilever(n, 1e7);
-    let f = tip_load(&model, [0.0, -1e6, 0.0]);
-    let path = solve(&model, &f, &LoadControl::default()).unwrap();
-    let tip = &path.states.last().unwrap()[3 * n..];
+    let (path, tip) = tip_under_load(n, 1e7, -1e6);
     assert!((tip[2] + PI / 2.0).abs() < 1e-6, "θ = {}", tip[2]);
     assert!((tip[1] + 1.1).abs() < 2e-3, "w = {}", tip[1]);
     assert!((tip[0] + 1.0).abs() < 2e-3, "u = {}", tip[0]);
@@ -465,10 +473,7 @@ fn a_ten_thousand_element_cantilever_is_solved_at_its_round_off_floor() {
     // there, reported with that residual, and is the elastica (Bisshopp & Drucker, PL²/EI = 1:
     // w/L = −0.30172, u/L = −0.05643, θ = −0.46135).
     let n = 10_000;
-    let model = cantilever(n, 1e7);
-    let f = tip_load(&model, [0.0, -1.0, 0.0]);
-    let path = solve(&model, &f, &LoadControl::default()).unwrap();
-    let tip = &path.states.last().unwrap()[3 * n..];
+    let (path, tip) = tip_under_load(n, 1e7, -1.0);
     assert!((tip[0] + 0.05643).abs() < 2e-5, "u = {}", tip[0]);
     assert!((tip[1] + 0.30172).abs() < 2e-5, "w = {}", tip[1]);
     assert!((tip[2] + 0.46135).abs() < 2e-5, "θ = {}", tip[2]);
