@@ -150,7 +150,6 @@ def test_a_body_that_never_touches_gives_zero_force_and_no_error():
         (Polygon([[0, 0], [1, 1], [1, 0], [0, 1]], x=-3.0), "intersects itself"),
         (Circle(0.01, x=float("nan")), "pose"),
         (Circle(0.01, x=-1.0, friction=-0.1), "friction"),
-        (Circle(0.01, x=-1.0, friction=0.5), "not implemented"),
     ],
 )
 def test_bad_bodies_are_model_errors(body, message):

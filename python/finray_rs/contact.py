@@ -1,11 +1,14 @@
-"""Contact: a finger (or any planar frame) pressed by rigid bodies that move along given paths.
+"""Contact: a finger (or any planar frame) pressed by rigid bodies, with Coulomb friction.
 
 Rigid bodies (:class:`Circle`, :class:`Ellipse`, :class:`Box`, :class:`HalfPlane`,
-:class:`RoundedPolygon`, :class:`Polygon`) each have a pose (x, y, angle) and a ``motion``: the
-change of the pose per metre of travel, (dx, dy) or (dx, dy, dangle). :func:`solve_contact`
-moves every body from travel 0 to ``travel`` and returns the equilibrium path with the contact
-forces: frictionless, exact contact conditions (no penalty), solved inside the sparse Newton
-of the core (see ``docs/contact.md``).
+:class:`RoundedPolygon`, :class:`Polygon`) each have a pose (x, y, angle), a Coulomb
+``friction`` coefficient and either a ``motion`` (the change of the pose per unit of travel,
+(dx, dy) or (dx, dy, dangle)) or ``free=True``: a free body's pose is unknown, in equilibrium
+under the contact forces and its ``load`` (+ travel × ``load_rate``). Supported dofs of the
+finger may move with the travel too (``base_motion``: a gripper's jaw carrying the finger).
+:func:`solve_contact` follows the travel from 0 to ``travel`` and returns the equilibrium path
+with the contact forces: exact contact and friction conditions (no penalty), solved inside the
+sparse Newton of the core (see ``docs/contact.md``).
 
 Units: SI (m, N, rad). Forces are those the bodies exert on the finger, in the global frame.
 
@@ -54,17 +57,36 @@ def _motion(m) -> tuple[float, float, float]:
     return m  # type: ignore[return-value]
 
 
+def _wrench(v, name: str) -> tuple[float, float, float]:
+    w = tuple(float(x) for x in v)
+    if len(w) == 2:
+        w = (w[0], w[1], 0.0)
+    if len(w) != 3 or not all(np.isfinite(w)):
+        raise ModelError(f"{name} must be finite (Fx, Fy) or (Fx, Fy, M), got {v}")
+    return w  # type: ignore[return-value]
+
+
 class _Body:
-    """A rigid body: pose (x [m], y [m], angle [rad]), Coulomb ``friction`` coefficient
-    (only 0 is solved so far), and ``motion``: the pose change per metre of travel."""
+    """A rigid body: pose (x [m], y [m], angle [rad]), Coulomb ``friction`` coefficient μ ≥ 0,
+    and either ``motion`` (the pose change per unit of travel) or ``free=True`` with ``load``
+    (Fx [N], Fy [N], M [N·m] about the body frame's origin, world axes) plus travel ×
+    ``load_rate``: the body's pose is then an unknown, in equilibrium under that load and the
+    contact forces."""
 
     _kind = ""
 
     def __init__(self, *, x: float = 0.0, y: float = 0.0, angle: float = 0.0,
-                 friction: float = 0.0, motion: Sequence[float] = (0.0, 0.0, 0.0)):
+                 friction: float = 0.0, motion: Sequence[float] = (0.0, 0.0, 0.0),
+                 free: bool = False, load: Sequence[float] = (0.0, 0.0, 0.0),
+                 load_rate: Sequence[float] = (0.0, 0.0, 0.0)):
         self.x, self.y, self.angle = float(x), float(y), float(angle)
         self.friction = float(friction)
         self.motion = _motion(motion)
+        self.free = bool(free)
+        self.load = _wrench(load, "load")
+        self.load_rate = _wrench(load_rate, "load_rate")
+        if not self.free and (any(self.load) or any(self.load_rate)):
+            raise ModelError("a load acts only on a free body: pass free=True")
 
     def _params(self) -> list[float]:
         return []
@@ -80,7 +102,22 @@ class _Body:
             [self.x, self.y, self.angle],
             list(self.motion),
             self.friction,
+            (list(self.load), list(self.load_rate)) if self.free else None,
         )
+
+    def moved(self, **changes) -> "_Body":
+        """A copy with some attributes changed (e.g. ``x=...``, ``free=True``)."""
+        import copy
+
+        out = copy.copy(self)
+        for k, v in changes.items():
+            if not hasattr(out, k):
+                raise ModelError(f"{type(self).__name__} has no attribute {k!r}")
+            setattr(out, k, v)
+        out.motion = _motion(out.motion)
+        out.load = _wrench(out.load, "load")
+        out.load_rate = _wrench(out.load_rate, "load_rate")
+        return out
 
     def pose(self, travel: float) -> tuple[float, float, float]:
         """Pose (x, y, angle) at ``travel`` [m]."""
@@ -89,8 +126,9 @@ class _Body:
 
     def __repr__(self) -> str:
         size = ", ".join(f"{v:.6g}" for v in self._params())
+        drive = f"free, load={self.load}" if self.free else f"motion={self.motion}"
         return (f"{type(self).__name__}({size}{', ' if size else ''}x={self.x:.6g}, y={self.y:.6g}, "
-                f"angle={self.angle:.6g}, motion={self.motion})")
+                f"angle={self.angle:.6g}, friction={self.friction:.6g}, {drive})")
 
 
 class Circle(_Body):
@@ -214,6 +252,11 @@ class ContactPoint(NamedTuple):
     normal: np.ndarray  # (2,) body normal at the point, from the body toward the finger
     force: float  # normal contact force [N], >= 0
     gap: float  # [m], |gap| <= tolerance
+    tangent: np.ndarray  # (2,) body tangent at the point (the normal turned +90°)
+    tangential_force: float  # friction force [N] along ``tangent`` (|.| <= μ·force)
+    force_vector: np.ndarray  # (2,) total contact force on the finger [N]
+    slip: float  # slip along the body in the step that ended at this state [m]
+    sticking: bool  # friction below its bound, no slip
 
 
 class ContactSolution:
@@ -224,9 +267,12 @@ class ContactSolution:
     [N, N·m] (force the supports exert); ``iterations``; ``residuals`` (relative equilibrium
     residual); ``penetrations`` (largest overlap of skin and body [m], within the gap
     tolerance); ``negative_eigenvalues`` of the tangent on the active constraints' tangent
-    space and ``stable`` (none negative); ``min_gaps`` (k, bodies) [m].
-    Contact points: ``points(k)``; totals: ``force()``; regions and line pressure:
-    ``regions(k)``, ``pressure(k)``.
+    space and ``stable`` (none negative; sliding points counted as frictionless);
+    ``min_gaps`` (k, bodies) [m]; ``poses`` (k, bodies, 3) (x, y, angle) of each body;
+    ``wrenches`` (k, bodies, 3): force and moment (Fx, Fy [N], M [N·m] about the body
+    frame's origin) the finger exerts on each body.
+    Contact points: ``points(k)``; totals: ``force()``; regions, line pressure and shear:
+    ``regions(k)``, ``pressure(k)``, ``shear(k)``; stick/slip per point in ``points(k)``.
     """
 
     def __init__(self, d: dict, n_bodies: int):
@@ -241,6 +287,10 @@ class ContactSolution:
         self.negative_eigenvalues: np.ndarray = d["negative_eigenvalues"]
         self.stable: np.ndarray = self.negative_eigenvalues == 0
         self.min_gaps: np.ndarray = d["min_gaps"]
+        self.poses: np.ndarray = d["poses"]
+        # the last state's multipliers, for a solve that continues from it (start=)
+        self._final = (d["final_nodes"], d["final_points"])
+        self.wrenches: np.ndarray = d["wrenches"]
         self.table: dict = d["contacts"]
         self.surface_nodes: np.ndarray = d["surface_nodes"]
         self.surface_s: np.ndarray = d["surface_s"]
@@ -258,7 +308,7 @@ class ContactSolution:
 
         out = copy.copy(self)
         for name in ("travel", "displacements", "positions", "reactions", "iterations", "residuals",
-                     "penetrations", "negative_eigenvalues", "stable", "min_gaps"):
+                     "penetrations", "negative_eigenvalues", "stable", "min_gaps", "poses", "wrenches"):
             setattr(out, name, getattr(self, name)[:n].copy())
         keep = self.table["state"] < n
         out.table = {key: v[keep].copy() for key, v in self.table.items()}
@@ -290,17 +340,19 @@ class ContactSolution:
             ContactPoint(
                 int(t["body"][r]), int(t["element"][r]), int(t["node"][r]), float(t["xi"][r]),
                 float(t["s"][r]), t["position"][r], t["normal"][r], float(t["force"][r]),
-                float(t["gap"][r]),
+                float(t["gap"][r]), t["tangent"][r], float(t["tangential_force"][r]),
+                t["force_vector"][r], float(t["slip"][r]), bool(t["sticking"][r]),
             )
             for r in rows
         ]
 
     def force(self, body: int = 0) -> np.ndarray:
-        """(k, 2) total force [N] that ``body`` exerts on the finger at each state."""
+        """(k, 2) total force [N] that ``body`` exerts on the finger at each state (normal
+        and friction)."""
         t = self.table
         out = np.zeros((len(self), 2))
         sel = t["body"] == body
-        np.add.at(out, t["state"][sel], t["force"][sel, None] * t["normal"][sel])
+        np.add.at(out, t["state"][sel], t["force_vector"][sel])
         return out
 
     def regions(self, k: int, body: int = 0) -> list[tuple[float, float]]:
@@ -322,6 +374,27 @@ class ContactSolution:
         out.append((start, prev))
         return out
 
+    def _tributary(self, pts: list[ContactPoint]) -> np.ndarray:
+        s = np.array([p.s for p in pts])
+        ss = np.asarray(self.surface_s)
+        trib = np.empty(len(pts))
+        for i, p in enumerate(pts):
+            lo = s[i - 1] if i > 0 else ss[ss < p.s].max(initial=p.s)
+            hi = s[i + 1] if i + 1 < len(pts) else ss[ss > p.s].min(initial=p.s)
+            trib[i] = 0.5 * (hi - lo) if hi > lo else 1.0
+        return trib
+
+    def shear(self, k: int, body: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Friction per unit length along the skin at state ``k``: (s [m], q [N/m]) at each
+        contact point, its tangential force (along the body's tangent) over its tributary
+        length, as :meth:`pressure`."""
+        pts = self.points(k, body)
+        s = np.array([p.s for p in pts])
+        q = np.array([p.tangential_force for p in pts])
+        if len(pts) == 0:
+            return s, q
+        return s, q / self._tributary(pts)
+
     def pressure(self, k: int, body: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Line pressure along the skin at state ``k``: (s [m], p [N/m]) at each contact point,
         its force over its tributary length (half the distance to its neighbours in the same
@@ -333,13 +406,7 @@ class ContactSolution:
         f = np.array([p.force for p in pts])
         if len(pts) == 0:
             return s, f
-        ss = np.asarray(self.surface_s)
-        trib = np.empty(len(pts))
-        for i, p in enumerate(pts):
-            lo = s[i - 1] if i > 0 else ss[ss < p.s].max(initial=p.s)
-            hi = s[i + 1] if i + 1 < len(pts) else ss[ss > p.s].min(initial=p.s)
-            trib[i] = 0.5 * (hi - lo) if hi > lo else 1.0
-        return s, f / trib
+        return s, f / self._tributary(pts)
 
 
 def solve_contact(
@@ -357,14 +424,19 @@ def solve_contact(
     min_step: float = 1e-6,
     max_states: int = 100_000,
     max_jump: float = 20.0,
+    base_motion: Sequence[tuple[int, int, float]] = (),
+    start: "ContactSolution | np.ndarray | None" = None,
 ) -> ContactSolution:
-    """Move ``bodies`` by ``travel`` [m] along their motions against the finger (or Model).
+    """Follow the travel from 0 to ``travel``: bodies move along their motions, free bodies
+    take their loads, supported dofs in ``base_motion`` move with the travel.
 
     Args:
         model_or_finger: a :class:`finray_rs.Model`, :class:`finray_rs.FinRay` or
             :class:`finray_rs.JointFinRay`.
-        bodies: rigid bodies; each moves by ``travel × motion``.
-        travel: total travel [m], >= 0.
+        bodies: rigid bodies; each moves by ``travel × motion`` (or, if free, takes the load
+            ``load + travel × load_rate``).
+        travel: total travel, >= 0 (m when it drives motions; any unit that ``motion``,
+            ``load_rate`` and ``base_motion`` are given per).
         steps: equal travel steps whose ends are states of the path (sub-steps are taken
             where Newton needs them).
         surface: the skin that may touch (default for a finger: its contact side's outer
@@ -383,6 +455,11 @@ def solve_contact(
         max_jump: largest node displacement per unit travel in one step; a step that moves
             a node farther (Newton carried the skin across the body, or the finger snapped)
             is cut, and at the smallest step the solve raises ConvergenceError.
+        base_motion: (node, dof, rate) triples: supported dof ``dof`` (0 = u, 1 = w, 2 = θ)
+            of ``node`` takes the value start + travel × rate.
+        start: start from the last state of an earlier solution (or a state (n, 3)) instead
+            of the undeformed finger; bodies start at their given poses (for a free body:
+            ``sol.poses[-1]``), the slip is measured from there.
 
     Returns:
         :class:`ContactSolution`.
@@ -413,11 +490,33 @@ def solve_contact(
     for name, v in (("steps", steps), ("max_iter", max_iter), ("max_states", max_states)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
             raise OptionsError(f"{name} must be a positive int, got {v!r}")
+    prescribed = []
+    for item in base_motion:
+        try:
+            node, dof, rate = item
+            node, dof = int(node), int(dof)
+        except (TypeError, ValueError):
+            raise ModelError(f"base_motion entries must be (node, dof, rate), got {item!r}") from None
+        if not (0 <= node < model.n_nodes and dof in (0, 1, 2)):
+            raise ModelError(f"base_motion: no dof {dof} of node {node} (the model has {model.n_nodes} nodes)")
+        prescribed.append((3 * node + dof, float(rate)))
+    start_state = None
+    start_nodes = start_points = None
+    if isinstance(start, ContactSolution):
+        if len(start) == 0:
+            raise ModelError("start: the solution has no converged state")
+        start_nodes, start_points = (np.ascontiguousarray(a, dtype=float) for a in start._final)
+    if start is not None:
+        st = start.displacements[-1] if isinstance(start, ContactSolution) else np.asarray(start, float)
+        if st.shape != (model.n_nodes, 3):
+            raise ModelError(f"start must be a ContactSolution or a state ({model.n_nodes}, 3), got shape {st.shape}")
+        start_state = np.ascontiguousarray(st, dtype=float).ravel()
     d, err = _core.solve_contact(
         model._core, [int(e) for e in els], side, offset, [b._tuple() for b in bodies],
         float(travel), int(steps), float(tol), float(tol_disp), int(max_iter), float(tol_gap),
         0.0 if skin_tol is None else float(skin_tol), float(min_step), int(max_states),
         member_thickness(model), None if model_or_finger is model else 0.0, float(max_jump),
+        prescribed, start_state, start_nodes, start_points,
     )
     sol = ContactSolution(d, len(bodies)) if "travel" in d else None
     if err is None:

@@ -45,7 +45,11 @@ fn one_body(
     ContactProblem::new(
         m,
         surface(m, side, offset),
-        vec![MovingBody { body, motion }],
+        vec![MovingBody {
+            body,
+            motion,
+            free: None,
+        }],
     )
     .unwrap()
 }

@@ -219,6 +219,17 @@ impl SkinKinematics {
         compose(&self.point(&v), body, pose)
     }
 
+    /// The skin point of the material point ξ as AD numbers over the element's six dofs
+    /// (variables 0..6 of `N` ≥ 6; the others are left for the caller, e.g. a body's pose).
+    pub fn point_dofs<const N: usize>(&self, p: &[f64; 6], xi: f64) -> [D2<N>; 2] {
+        let mut v = [D2::<N>::constant(0.0); 7];
+        for i in 0..6 {
+            v[i] = D2::variable(p[i], i);
+        }
+        v[6] = D2::constant(xi);
+        self.point(&v)
+    }
+
     /// Gap and its first two ξ-derivatives at fixed dofs (cheap: one variable).
     pub fn gap_along(&self, p: &[f64; 6], xi: f64, body: &Body, pose: &Pose) -> D2<1> {
         let mut v = [D2::<1>::constant(0.0); 7];

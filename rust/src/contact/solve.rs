@@ -1,38 +1,25 @@
-//! Frictionless contact of a beam model with rigid bodies moved along prescribed paths.
+//! Contact of a beam model with rigid bodies, followed along a travel parameter t.
 //!
-//! Unknowns: the free dofs u and one multiplier λ ≥ 0 (the contact force [N]) per candidate
-//! point. Candidates are the surface's nodes and, per element, the interior minimum of the
-//! gap along its skin (a small object between two nodes touches between them). At
-//! convergence the exact conditions hold to the tolerances: g ≥ −tol_gap at every candidate
-//! (so, by construction of the candidates, along the whole skin), λ ≥ 0, g·λ = 0 (|g| ≤
-//! tol_gap where λ > 0) and equilibrium ‖F_int − Σ λ ∇g‖ ≤ tol · scale. No penalty enters.
-//!
-//! Method: the primal–dual active set strategy, i.e. semismooth Newton on the complementarity
-//! function λ − max(0, λ − r g) (Hintermüller, Ito & Kunisch, SIAM J. Optim. 13 (2003) 865;
-//! Hüeber, Stadler & Wohlmuth, SIAM J. Sci. Comput. 30 (2008) 572): each iteration takes the
-//! active set A = {λ − r g > 0} and solves the Newton system of equilibrium with g = 0 on A,
-//!
-//! ```text
-//!   [ K_T  −Gᵀ ] [Δu]   [ −R  ]        K_T = K − Σ_A λ ∇²g,  G = ∇g (rows of A)
-//!   [  G    0  ] [Δλ] = [ −g_A ]
-//! ```
-//!
-//! by the Schur complement on the structure's own sparse LDLᵀ: S = G K_T⁻¹ Gᵀ (|A| × |A|,
-//! dense, small), S Δλ = G K_T⁻¹ R − g_A, Δu = −K_T⁻¹ R + K_T⁻¹ Gᵀ Δλ. The tangent keeps the
-//! model's sparsity pattern and symbolic factorization, and the stability of the constrained
-//! state follows from the two inertias (Haynsworth): the number of negative eigenvalues of
-//! K_T on the tangent space of the active constraints is n₋(K_T) − n₋(S).
+//! Each body is either moved along a prescribed path (pose(t) = pose₀ + t · motion) or free
+//! (its pose unknown, in equilibrium under the contact forces and a load F₀ + t · Ḟ). Fixed
+//! dofs of the structure may move with t too (the finger base carried by a gripper's jaw).
+//! Candidates for contact are the surface's nodes and, per element, material skin points
+//! inserted where the gap along the skin has an interior minimum that penetrates (a small
+//! object between two nodes touches between them). At convergence the exact conditions hold
+//! to the tolerances: g ≥ −tol_gap at every candidate (so, by construction of the candidates,
+//! along the whole skin to `skin_tol`), λₙ ≥ 0, g·λₙ = 0 (|g| ≤ tol_gap where λₙ > 0), Coulomb
+//! friction |λₜ| ≤ μλₙ with stick (slip 0) or slip against the force, and equilibrium of the
+//! structure and of every free body to tol · scale. No penalty enters. The Newton iteration
+//! and its linear algebra are in [`super::newton`].
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
-
-use super::selfcheck::{SelfContact, SelfContactCheck};
+pub use super::newton::MultiplierTable;
+use super::newton::{Converged, Multipliers, Reference, SkinPoint, Status, StepFailure};
+use super::selfcheck::SelfContactCheck;
 use super::shapes::{Body, Pose};
 use super::skin::{SkinKinematics, Surface};
-use crate::assembly::{assemble, NO_SLOT};
 use crate::control::{NewtonOptions, Workspace};
 use crate::error::{Error, Result};
-use crate::linalg::FactorError;
-use crate::model::{Model, NOT_FREE};
+use crate::model::Model;
 
 /// Pose change of a body per metre of travel: (dx, dy) [m/m] and dangle [rad/m].
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -42,11 +29,21 @@ pub struct Motion {
     pub dangle: f64,
 }
 
-/// A rigid body and the path it moves along: pose(t) = pose₀ + t · motion, t the travel [m].
+/// The load on a free body: F(t) = `load` + t · `rate`, (Fx [N], Fy [N], M [N·m]) about the
+/// body frame's origin, in world axes.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct BodyLoad {
+    pub load: [f64; 3],
+    pub rate: [f64; 3],
+}
+
+/// A rigid body and the path it moves along: pose(t) = pose₀ + t · motion, t the travel [m];
+/// or, with `free`, a body whose pose is unknown (`motion` must then be zero).
 #[derive(Clone, Debug)]
 pub struct MovingBody {
     pub body: Body,
     pub motion: Motion,
+    pub free: Option<BodyLoad>,
 }
 
 impl MovingBody {
@@ -155,8 +152,18 @@ pub struct ContactPoint {
     pub position: [f64; 2],
     /// unit normal of the body at the point (pointing from the body to the finger)
     pub normal: [f64; 2],
+    /// unit tangent of the body at the point (the normal turned a quarter counter-clockwise)
+    pub tangent: [f64; 2],
     /// normal contact force [N] (≥ 0)
     pub force: f64,
+    /// tangential (friction) force [N] along the slip's direction of measure (|·| ≤ μ·force)
+    pub tangential_force: f64,
+    /// the contact force on the structure [N], world axes
+    pub force_vector: [f64; 2],
+    /// slip of the point along the body during the step that ended here [m]
+    pub slip: f64,
+    /// does the point stick (friction below its bound, no slip)?
+    pub sticking: bool,
     /// gap [m] (|gap| ≤ tolerance)
     pub gap: f64,
 }
@@ -181,6 +188,15 @@ pub struct ContactPath {
     pub reactions: Vec<Vec<f64>>,
     /// smallest gap to each body at each state [m] (over all candidates; may be +inf)
     pub min_gaps: Vec<Vec<f64>>,
+    /// pose (x, y, angle) of each body at each state
+    pub poses: Vec<Vec<[f64; 3]>>,
+    /// force and moment (Fx, Fy, M about the body frame's origin) the structure exerts on
+    /// each body at each state [N, N, N·m]
+    pub wrenches: Vec<Vec<[f64; 3]>>,
+    /// the multipliers of the last state (see [`ContactProblem::with_start`]): per (body,
+    /// surface node) (λₙ, λₜ, state) and per skin point (body, surface element, ξ, λₙ, λₜ,
+    /// state)
+    pub final_multipliers: MultiplierTable,
     pub n_iterations: usize,
     pub n_factorizations: usize,
     pub n_cuts: usize,
@@ -193,163 +209,22 @@ pub struct ContactFailure {
     pub path: ContactPath,
 }
 
-/// Where a candidate sits: a surface node (index into `Surface::nodes`), or an inserted
-/// material point of an element's skin (index into `Multipliers::points`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Site {
-    Node(usize),
-    Point(usize),
-}
-
-/// A material point of a surface element's skin at which contact is enforced, inserted where
-/// the skin's gap has an interior minimum that penetrates the body.
-#[derive(Clone, Copy, Debug)]
-struct SkinPoint {
-    body: usize,
-    /// surface element index
-    k: usize,
-    xi: f64,
-    lambda: f64,
-}
-
-#[derive(Clone, Copy, Debug)]
-struct Candidate {
-    body: usize,
-    site: Site,
-    /// surface element index and ξ of the point
-    k: usize,
-    xi: f64,
-    gap: f64,
-    /// ∇g and the reduced ∇²g with respect to the element's six dofs
-    grad: [f64; 6],
-    hess: [[f64; 6]; 6],
-    /// free index of each of the element's dofs (NOT_FREE if fixed)
-    free: [usize; 6],
-}
-
-/// The candidates at one state and the smallest gap to each body.
-struct Candidates {
-    list: Vec<Candidate>,
-    min_gaps: Vec<f64>,
-}
-
-/// The multipliers (contact forces [N]) of every (body, surface node) and of the inserted
-/// skin points; they persist across iterations and steps.
-#[derive(Clone)]
-struct Multipliers {
-    n_nodes: usize,
-    nodes: Vec<f64>,
-    points: Vec<SkinPoint>,
-}
-
-impl Multipliers {
-    fn new(n_bodies: usize, n_nodes: usize) -> Self {
-        Self {
-            n_nodes,
-            nodes: vec![0.0; n_bodies * n_nodes],
-            points: Vec::new(),
-        }
-    }
-    fn get(&self, body: usize, site: Site) -> f64 {
-        match site {
-            Site::Node(j) => self.nodes[body * self.n_nodes + j],
-            Site::Point(i) => self.points[i].lambda,
-        }
-    }
-    fn set(&mut self, body: usize, site: Site, v: f64) {
-        match site {
-            Site::Node(j) => self.nodes[body * self.n_nodes + j] = v,
-            Site::Point(i) => self.points[i].lambda = v,
-        }
-    }
-    fn all_finite(&self) -> bool {
-        self.nodes.iter().all(|v| v.is_finite()) && self.points.iter().all(|p| p.lambda.is_finite())
-    }
-}
-
 /// The scene of a contact solve on one model.
 pub struct ContactProblem<'m> {
-    model: &'m Model,
-    surface: Surface,
-    kins: Vec<SkinKinematics>,
-    bodies: Vec<MovingBody>,
-    /// the contact-stiffness scale r of the active-set test [N/m]
-    r: f64,
+    pub(super) model: &'m Model,
+    pub(super) surface: Surface,
+    pub(super) kins: Vec<SkinKinematics>,
+    pub(super) bodies: Vec<MovingBody>,
+    /// index of each free body among the free bodies
+    pub(super) free_slot: Vec<Option<usize>>,
+    /// the contact-stiffness scale r of the active-set tests [N/m]
+    pub(super) r: f64,
     /// members touching each other end the path (None: not checked)
     self_check: Option<SelfContactCheck>,
-}
-
-/// Largest Newton correction applied in one iteration (translations / model size, rad).
-const MAX_CORRECTION: f64 = 0.02;
-
-/// Why one Newton solve at a fixed pose failed.
-#[derive(Clone, Debug)]
-enum StepFailure {
-    Iterations(f64),
-    Diverged(f64),
-    NotFinite,
-    Singular,
-    Cycling,
-    /// a body presses on a point whose dofs are all supported
-    Supported {
-        node: usize,
-        gap: f64,
-    },
-    /// the skin kept penetrating between its contact points by more than the allowed overlap
-    /// while the points were moved
-    Penetration,
-    /// the converged state has members touching each other
-    SelfContact(SelfContact),
-    /// the step moved a node this many times the travel
-    Jumped(f64),
-}
-
-impl std::fmt::Display for StepFailure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Iterations(r) => write!(f, "iteration limit reached (relative residual {r:.3e})"),
-            Self::Diverged(r) => write!(f, "iterations diverged (relative residual {r:.3e})"),
-            Self::NotFinite => write!(f, "a non-finite value appeared"),
-            Self::Singular => write!(f, "the tangent became singular"),
-            Self::Cycling => write!(f, "the active contact set kept changing (cycling)"),
-            Self::SelfContact(SelfContact::Members { a, b, distance, allowed }) => write!(
-                f,
-                "the finger touches itself: elements {a} and {b} are {distance:.4e} m apart, \
-                 closer than their skins allow ({allowed:.4e} m); member-to-member contact is \
-                 not modelled"
-            ),
-            Self::SelfContact(SelfContact::BelowBase { node, depth }) => write!(
-                f,
-                "node {node} lies {depth:.4e} m below the base plane"
-            ),
-            Self::Jumped(r) => write!(
-                f,
-                "a node moved {r:.3e} times the travel in one step (max_jump): the path jumps \
-                 there (the skin carried across a body, or a snap of the finger)"
-            ),
-            Self::Penetration => write!(
-                f,
-                "the skin kept penetrating a body between its contact points (skin_tol) \
-                 while the points were moved"
-            ),
-            Self::Supported { node, gap } => write!(
-                f,
-                "a body penetrates the skin at supported node {node} by {:.3e} m, which cannot move",
-                -gap
-            ),
-        }
-    }
-}
-
-/// The result of one converged Newton solve.
-struct Converged {
-    iterations: usize,
-    residual: f64,
-    negative: usize,
-    penetration: f64,
-    contacts: Vec<ContactPoint>,
-    reactions: Vec<f64>,
-    min_gaps: Vec<f64>,
+    /// fixed dofs that move with the travel: (dof, value per unit travel)
+    prescribed: Vec<(usize, f64)>,
+    /// the state to start from (default: the undeformed one) and its multipliers
+    start: Option<(Vec<f64>, Option<Multipliers>)>,
 }
 
 impl<'m> ContactProblem<'m> {
@@ -367,14 +242,29 @@ impl<'m> ContactProblem<'m> {
                     "motion of body {b} is not finite"
                 )));
             }
-            if mb.body.friction != 0.0 {
-                return Err(Error::InvalidInput(format!(
-                    "body {b} has friction {}: frictional contact is not implemented yet; \
-                     use friction = 0",
-                    mb.body.friction
-                )));
+            if let Some(fl) = &mb.free {
+                if fl.load.iter().chain(&fl.rate).any(|v| !v.is_finite()) {
+                    return Err(Error::InvalidInput(format!(
+                        "load of free body {b} is not finite"
+                    )));
+                }
+                if m != Motion::default() {
+                    return Err(Error::InvalidInput(format!(
+                        "body {b} is free (its pose is unknown) and cannot also have a motion"
+                    )));
+                }
             }
         }
+        let mut n_free = 0;
+        let free_slot = bodies
+            .iter()
+            .map(|mb| {
+                mb.free.map(|_| {
+                    n_free += 1;
+                    n_free - 1
+                })
+            })
+            .collect();
         let kins = surface
             .elements
             .iter()
@@ -390,9 +280,74 @@ impl<'m> ContactProblem<'m> {
             surface,
             kins,
             bodies,
+            free_slot,
             r,
             self_check: None,
+            prescribed: Vec::new(),
+            start: None,
         })
+    }
+
+    /// Move fixed dofs with the travel: each (dof, rate) takes the value start + t · rate [m
+    /// or rad per unit travel]. Every dof must be a fixed (supported) one.
+    pub fn with_prescribed_motion(mut self, dofs: Vec<(usize, f64)>) -> Result<Self> {
+        for &(d, rate) in &dofs {
+            if d >= self.model.n_dofs() || !self.model.fixed()[d] {
+                return Err(Error::InvalidInput(format!(
+                    "prescribed motion: dof {d} is not a supported dof of the model"
+                )));
+            }
+            if !rate.is_finite() {
+                return Err(Error::InvalidInput(format!(
+                    "prescribed motion of dof {d} is not finite"
+                )));
+            }
+        }
+        self.prescribed = dofs;
+        Ok(self)
+    }
+
+    /// Start from a given state (3n, e.g. the last state of an earlier solve) instead of the
+    /// undeformed one, with that solve's final multipliers (`ContactPath::final_multipliers`,
+    /// as [`ContactPath`] tables) if known. It must be an equilibrium state with the bodies at
+    /// their given poses (the first step re-converges it and fails if it is not close to one).
+    pub fn with_start(
+        mut self,
+        state: Vec<f64>,
+        multipliers: Option<MultiplierTable>,
+    ) -> Result<Self> {
+        self.model.check_state(&state)?;
+        let lam = match multipliers {
+            Some((nodes, points)) => Some(
+                Multipliers::from_table(
+                    self.bodies.len(),
+                    self.surface.nodes.len(),
+                    self.surface.elements.len(),
+                    &nodes,
+                    &points,
+                )
+                .ok_or_else(|| {
+                    Error::InvalidInput(
+                        "start: the multipliers do not belong to this contact problem".into(),
+                    )
+                })?,
+            ),
+            None => None,
+        };
+        self.start = Some((state, lam));
+        Ok(self)
+    }
+
+    pub(super) fn n_free_bodies(&self) -> usize {
+        self.free_slot.iter().filter(|s| s.is_some()).count()
+    }
+
+    /// The load on body `b` at travel `t` (zero for a body on a prescribed path).
+    pub(super) fn body_load(&self, b: usize, t: f64) -> [f64; 3] {
+        match &self.bodies[b].free {
+            Some(fl) => [0, 1, 2].map(|j| fl.load[j] + t * fl.rate[j]),
+            None => [0.0; 3],
+        }
     }
 
     /// Check every converged state for self-contact (members touching, nodes below the base
@@ -412,67 +367,14 @@ impl<'m> ContactProblem<'m> {
         Ok(self)
     }
 
-    fn element_free(&self, k: usize) -> [usize; 6] {
+    pub(super) fn element_free(&self, k: usize) -> [usize; 6] {
         self.model
             .element_free_index(self.surface.elements[k].element)
     }
 
-    fn element_dofs(&self, k: usize, state: &[f64]) -> [f64; 6] {
+    pub(super) fn element_dofs(&self, k: usize, state: &[f64]) -> [f64; 6] {
         self.model
             .element_dofs(self.surface.elements[k].element, state)
-    }
-
-    /// Every candidate at `state` with the bodies at travel `t`: each surface node and each
-    /// inserted skin point (fixed ξ: its gap is a smooth function of the dofs).
-    fn candidates(&self, state: &[f64], t: f64, lam: &Multipliers) -> Candidates {
-        let mut list = Vec::new();
-        let mut min_gaps = vec![f64::INFINITY; self.bodies.len()];
-        let els = self.model.elements();
-        let mut push = |body: usize, site: Site, k: usize, xi: f64| {
-            let mb = &self.bodies[body];
-            let pose = mb.pose(t);
-            let p = self.element_dofs(k, state);
-            let kin = &self.kins[k];
-            // a point farther from the body than its element's length, carrying no force, is
-            // no candidate for this iteration (its gap is still counted)
-            let far = 2.0 * els[self.surface.elements[k].element].geometry.l0 + kin.offset;
-            if lam.get(body, site) == 0.0 {
-                let g = kin.gap_along(&p, xi, &mb.body, &pose).v;
-                if g > far {
-                    min_gaps[body] = min_gaps[body].min(g);
-                    return;
-                }
-            }
-            let d = kin.gap_at(&p, xi, &mb.body, &pose);
-            let mut grad = [0.0; 6];
-            let mut hess = [[0.0; 6]; 6];
-            for i in 0..6 {
-                grad[i] = d.g[i];
-                for l in 0..6 {
-                    hess[i][l] = d.h[i][l];
-                }
-            }
-            min_gaps[body] = min_gaps[body].min(d.v);
-            list.push(Candidate {
-                body,
-                site,
-                k,
-                xi,
-                gap: d.v,
-                grad,
-                hess,
-                free: self.element_free(k),
-            });
-        };
-        for b in 0..self.bodies.len() {
-            for (j, &(_node, k, end)) in self.surface.nodes.iter().enumerate() {
-                push(b, Site::Node(j), k, end as f64);
-            }
-        }
-        for (i, sp) in lam.points.iter().enumerate() {
-            push(sp.body, Site::Point(i), sp.k, sp.xi);
-        }
-        Candidates { list, min_gaps }
     }
 
     /// The deepest interior minimum of the gap along each surface element's skin, per body,
@@ -480,13 +382,13 @@ impl<'m> ContactProblem<'m> {
     fn interior_penetrations(
         &self,
         state: &[f64],
-        t: f64,
+        poses: &[Pose],
         depth: f64,
     ) -> Vec<(usize, usize, f64, f64)> {
         let mut out = Vec::new();
         let els = self.model.elements();
         for (b, mb) in self.bodies.iter().enumerate() {
-            let pose = mb.pose(t);
+            let pose = poses[b];
             for k in 0..self.surface.elements.len() {
                 let p = self.element_dofs(k, state);
                 let kin = &self.kins[k];
@@ -508,299 +410,41 @@ impl<'m> ContactProblem<'m> {
         out
     }
 
-    /// Newton on equilibrium and the contact conditions at travel `t`, from `state` and the
-    /// multipliers `lam` (both updated in place).
-    fn newton(
-        &self,
-        ws: &mut Workspace,
-        state: &mut [f64],
-        lam: &mut Multipliers,
-        t: f64,
-        opts: &NewtonOptions,
-        tol_gap: f64,
-    ) -> std::result::Result<Converged, StepFailure> {
-        let model = self.model;
-        let nf = model.n_free();
-        let mut prev_active: Option<Vec<(usize, Site)>> = None;
-        let mut changes = 0usize;
-        let mut last_force_tol = 0.0;
-        let mut fc = vec![0.0; model.n_dofs()];
-        let mut r = vec![0.0; nf];
-        let mut a = vec![0.0; nf];
-        for it in 0..=opts.max_iter {
-            assemble(model, state, &mut ws.fint, Some(&mut ws.values));
-            ws.assembled = false;
-            let gap_tol = tol_gap * model.size();
-            let Candidates {
-                list: cands,
-                min_gaps,
-            } = self.candidates(state, t, lam);
-            // Active set: λ − r g > 0 (λ of a new candidate is 0); the others carry no force.
-            // After a few changes the set switches to hysteresis within the tolerances: an
-            // active point stays while λ ≥ −force_tol, a new one enters once g < −gap_tol;
-            // where a point's gap and force both vanish to round-off (the edge of a region)
-            // the plain rule flips it in and out between iterates without end.
-            let hysteresis = changes >= 6;
-            let mut active: Vec<usize> = Vec::new();
-            for (i, c) in cands.iter().enumerate() {
-                let l = lam.get(c.body, c.site);
-                let enters = if !hysteresis {
-                    l - self.r * c.gap > 0.0
-                } else if l != 0.0 {
-                    l + last_force_tol - self.r * c.gap > 0.0
-                } else {
-                    c.gap < -gap_tol
-                };
-                if enters {
-                    let reach: f64 = (0..6)
-                        .filter(|&q| c.free[q] != NOT_FREE)
-                        .map(|q| c.grad[q].abs())
-                        .sum();
-                    if reach == 0.0 {
-                        if c.gap < -gap_tol {
-                            let node = self.model.elements()[self.surface.elements[c.k].element]
-                                .nodes[c.xi as usize];
-                            return Err(StepFailure::Supported { node, gap: c.gap });
-                        }
-                        lam.set(c.body, c.site, 0.0);
-                        continue;
-                    }
-                    active.push(i);
-                } else {
-                    lam.set(c.body, c.site, 0.0);
-                }
-            }
-            if !lam.all_finite() {
-                return Err(StepFailure::NotFinite);
-            }
-            let keys: Vec<(usize, Site)> = active
-                .iter()
-                .map(|&i| (cands[i].body, cands[i].site))
-                .collect();
-            let same = prev_active.as_ref() == Some(&keys);
-            if prev_active.is_some() && !same {
-                changes += 1;
-                if changes > opts.max_iter / 2 + 2 {
-                    return Err(StepFailure::Cycling);
-                }
-            }
-            // contact force vector Σ λ ∇g (all dofs) and the tangent K − Σ λ ∇²g
-            fc.fill(0.0);
-            let slots = &model.pattern().slots;
-            for &i in &active {
-                let c = &cands[i];
-                let l = lam.get(c.body, c.site);
-                let el = self.surface.elements[c.k].element;
-                let [na, nb] = model.elements()[el].nodes;
-                let dofs = [
-                    3 * na,
-                    3 * na + 1,
-                    3 * na + 2,
-                    3 * nb,
-                    3 * nb + 1,
-                    3 * nb + 2,
-                ];
-                for q in 0..6 {
-                    fc[dofs[q]] += l * c.grad[q];
-                }
-                let s = &slots[el];
-                for q in 0..6 {
-                    for w in 0..6 {
-                        let slot = s[6 * q + w];
-                        if slot != NO_SLOT {
-                            ws.values[slot as usize] -= l * c.hess[q][w];
-                        }
-                    }
-                }
-            }
-            // residual on the free dofs, reactions on the fixed ones
-            let mut r2 = 0.0;
-            for (fi, &g) in ws.free_dofs.iter().enumerate() {
-                r[fi] = ws.fint[g] - fc[g];
-                r2 += r[fi] * r[fi];
-            }
-            let mut react2 = 0.0;
-            let mut fc2 = 0.0;
-            for (d, &fixed) in model.fixed().iter().enumerate() {
-                if fixed {
-                    let v = ws.fint[d] - fc[d];
-                    react2 += v * v;
-                } else {
-                    fc2 += fc[d] * fc[d];
-                }
-            }
-            let scale = react2.sqrt().max(fc2.sqrt());
-            let scale = if scale > 0.0 { scale } else { 1.0 };
-            let rel = r2.sqrt() / scale;
-            if !rel.is_finite() {
-                return Err(StepFailure::NotFinite);
-            }
-            // (the first iterate of a step that makes contact is in equilibrium with a
-            // violated gap, so the residual may rightly grow from zero at first)
-            if rel > 1e10 {
-                return Err(StepFailure::Diverged(rel));
-            }
-            // factorize K_T and solve the bordered system by its Schur complement
-            let inertia = match ws.factorize() {
-                Ok(i) => i,
-                Err(FactorError::Singular { .. }) => return Err(StepFailure::Singular),
-                Err(FactorError::NotFinite) => return Err(StepFailure::NotFinite),
-            };
-            a.copy_from_slice(&r);
-            ws.factor.solve_in_place(&mut a);
-            let m = active.len();
-            let mut ys: Vec<Vec<f64>> = Vec::with_capacity(m);
-            let dense_grad = |c: &Candidate| {
-                let mut v = vec![0.0; nf];
-                for q in 0..6 {
-                    if c.free[q] != NOT_FREE {
-                        v[c.free[q]] += c.grad[q];
-                    }
-                }
-                v
-            };
-            let dot_g = |c: &Candidate, v: &[f64]| -> f64 {
-                (0..6)
-                    .filter(|&q| c.free[q] != NOT_FREE)
-                    .map(|q| c.grad[q] * v[c.free[q]])
-                    .sum()
-            };
-            for &i in &active {
-                let mut y = dense_grad(&cands[i]);
-                ws.factor.solve_in_place(&mut y);
-                ys.push(y);
-            }
-            let mut s = DMatrix::<f64>::zeros(m, m);
-            let mut rhs = DVector::<f64>::zeros(m);
-            for (p, &i) in active.iter().enumerate() {
-                let c = &cands[i];
-                for q in 0..m {
-                    s[(p, q)] = dot_g(c, &ys[q]);
-                }
-                rhs[p] = dot_g(c, &a) - c.gap;
-            }
-            let s = (&s + s.transpose()) * 0.5;
-            let (dlam, s_negative) = if m > 0 {
-                let eig = SymmetricEigen::new(s.clone());
-                let smax = eig.eigenvalues.iter().fold(0.0f64, |x, v| x.max(v.abs()));
-                let cut = 1e-12 * smax;
-                // Tikhonov-smoothed inverse, ev/(ev² + ε²): constraints that are redundant
-                // (two elements whose closest points are their shared node) or nearly so share
-                // their force instead of making S singular. It only damps the update of the
-                // multipliers along (nearly) redundant directions, so the converged state,
-                // where rhs = 0, is unchanged.
-                let eps = 1e-10 * smax;
-                let mut z = eig.eigenvectors.transpose() * &rhs;
-                for (zi, &ev) in z.iter_mut().zip(eig.eigenvalues.iter()) {
-                    *zi *= ev / (ev * ev + eps * eps);
-                }
-                let neg = eig.eigenvalues.iter().filter(|&&v| v < -cut).count();
-                (eig.eigenvectors * z, neg)
-            } else {
-                (DVector::zeros(0), 0)
-            };
-            // Δu = −a + Σ y_q Δλ_q
-            let mut du = a.iter().map(|v| -v).collect::<Vec<f64>>();
-            for q in 0..m {
-                for (d, y) in du.iter_mut().zip(&ys[q]) {
-                    *d += y * dlam[q];
-                }
-            }
-            if du.iter().any(|v| !v.is_finite()) || dlam.iter().any(|v| !v.is_finite()) {
-                return Err(StepFailure::NotFinite);
-            }
-            let corr = du
-                .iter()
-                .zip(&ws.disp_weight)
-                .map(|(d, w)| (d * w).abs())
-                .fold(0.0, f64::max);
-            let gaps_ok = cands.iter().all(|c| c.gap >= -gap_tol)
-                && active.iter().all(|&i| cands[i].gap.abs() <= gap_tol);
-            // λ ≥ 0 to the force tolerance: where the gap and the force both vanish (a beam
-            // lying flat on a table beyond its contact edge) either set is exact, and the
-            // active set may flip between iterates without any change of the state
-            let force_tol = opts.tol * scale;
-            last_force_tol = force_tol;
-            let forces_ok = active
-                .iter()
-                .all(|&i| lam.get(cands[i].body, cands[i].site) >= -force_tol);
-            let roundoff = 64.0 * f64::EPSILON * (1.0 + state_norm(ws, state));
-            if it > 0
-                && gaps_ok
-                && forces_ok
-                && corr <= opts.tol_disp
-                && (rel <= opts.tol || corr <= roundoff)
-            {
-                let negative = inertia.negative.saturating_sub(s_negative);
-                let contacts = active
-                    .iter()
-                    .map(|&i| self.point(&cands[i], state, t, lam))
-                    .collect();
-                let reactions = model
-                    .fixed()
-                    .iter()
-                    .enumerate()
-                    .map(|(d, &f)| if f { ws.fint[d] - fc[d] } else { 0.0 })
-                    .collect();
-                let penetration = cands.iter().map(|c| (-c.gap).max(0.0)).fold(0.0, f64::max);
-                return Ok(Converged {
-                    iterations: it,
-                    residual: rel,
-                    negative,
-                    penetration,
-                    contacts,
-                    reactions,
-                    min_gaps,
-                });
-            }
-            if it == opts.max_iter {
-                return Err(StepFailure::Iterations(rel));
-            }
-            // A correction larger than MAX_CORRECTION (translations / model size, rad) is
-            // scaled down: a contact point that enters or leaves can send the full Newton step
-            // far off, and the iterates then cycle between distant states.
-            let alpha = if corr > MAX_CORRECTION {
-                MAX_CORRECTION / corr
-            } else {
-                1.0
-            };
-            for (fi, &g) in ws.free_dofs.iter().enumerate() {
-                state[g] += alpha * du[fi];
-            }
-            model.complete_state(state);
-            for (p, &i) in active.iter().enumerate() {
-                let c = &cands[i];
-                let l = lam.get(c.body, c.site);
-                lam.set(c.body, c.site, l + alpha * dlam[p]);
-            }
-            prev_active = Some(keys);
-        }
-        Err(StepFailure::Iterations(f64::NAN))
-    }
-
     /// One converged state at travel `t`: Newton with the current skin points, then a
     /// search along every element's skin; where an interior minimum of the gap penetrates by
-    /// more than half the tolerance a material point is inserted there and Newton resumes.
+    /// more than the allowed overlap a material point is inserted there and Newton resumes.
     /// Points that carried no force at the start of the step are dropped first.
+    #[allow(clippy::too_many_arguments)]
     fn settle(
         &self,
         ws: &mut Workspace,
         state: &mut [f64],
+        poses: &mut [Pose],
         lam: &mut Multipliers,
+        reference: &Reference,
         t: f64,
         ctl: &ContactControl,
     ) -> std::result::Result<Converged, StepFailure> {
         const MAX_ROUNDS: usize = 20;
-        lam.points.retain(|p| p.lambda > 0.0);
+        lam.points.retain(|p| p.lambda[0] > 0.0);
         let skin_tol = self.skin_tol(ctl);
         let mut iterations = 0;
         for _ in 0..MAX_ROUNDS {
-            let mut c = self.newton(ws, state, lam, t, &ctl.newton, ctl.tol_gap)?;
+            let mut c = self.newton(
+                ws,
+                state,
+                poses,
+                lam,
+                reference,
+                t,
+                &ctl.newton,
+                ctl.tol_gap,
+            )?;
             iterations += c.iterations;
-            let deep = self.interior_penetrations(state, t, -skin_tol);
+            let deep = self.interior_penetrations(state, poses, -skin_tol);
             if deep.is_empty() {
                 // the overlap between the points, reported with the state
-                for (_, _, _, g) in self.interior_penetrations(state, t, 0.0) {
+                for (_, _, _, g) in self.interior_penetrations(state, poses, 0.0) {
                     c.penetration = c.penetration.max(-g);
                 }
                 c.iterations = iterations;
@@ -825,7 +469,8 @@ impl<'m> ContactProblem<'m> {
                         body,
                         k,
                         xi,
-                        lambda: 0.0,
+                        lambda: [0.0, 0.0],
+                        status: Status::Stick,
                     }),
                 }
             }
@@ -852,30 +497,28 @@ impl<'m> ContactProblem<'m> {
         }
     }
 
-    fn point(&self, c: &Candidate, state: &[f64], t: f64, lam: &Multipliers) -> ContactPoint {
-        let el = self.surface.elements[c.k].element;
-        let p = self.element_dofs(c.k, state);
-        let position = self.kins[c.k].position(&p, c.xi);
-        let mb = &self.bodies[c.body];
-        let d = mb.body.distance_at(&mb.pose(t), position);
-        ContactPoint {
-            body: c.body,
-            element: el,
-            node: match c.site {
-                Site::Node(j) => Some(self.surface.nodes[j].0),
-                Site::Point(_) => None,
-            },
-            xi: c.xi,
-            s: self.surface.arc_length(self.model, c.k, c.xi),
-            position,
-            normal: d.normal,
-            force: lam.get(c.body, c.site),
-            gap: c.gap,
+    /// The poses of the bodies at travel `t`: prescribed ones on their paths, free ones at
+    /// `free` (their current unknowns).
+    fn poses_at(&self, t: f64, free: &[Pose]) -> Vec<Pose> {
+        self.bodies
+            .iter()
+            .enumerate()
+            .map(|(b, mb)| match self.free_slot[b] {
+                Some(_) => free[b],
+                None => mb.pose(t),
+            })
+            .collect()
+    }
+
+    /// Set the prescribed fixed dofs of `state` to their values at travel `t`.
+    fn apply_prescribed(&self, state: &mut [f64], start: &[f64], t: f64) {
+        for &(d, rate) in &self.prescribed {
+            state[d] = start[d] + t * rate;
         }
     }
 
-    /// Follow the bodies' motion from travel 0 to `ctl.travel`, in `ctl.steps` equal steps
-    /// (cut in halves where Newton fails, grown back after easy steps).
+    /// Follow the travel from 0 to `ctl.travel`, in `ctl.steps` equal steps (cut in halves
+    /// where Newton fails, grown back after easy steps).
     pub fn solve(
         &self,
         ctl: &ContactControl,
@@ -887,20 +530,35 @@ impl<'m> ContactProblem<'m> {
         let model = self.model;
         let mut ws = Workspace::new(model);
         let mut path = ContactPath::default();
-        let mut state = vec![0.0; model.n_dofs()];
-        let mut lam = Multipliers::new(self.bodies.len(), self.surface.nodes.len());
+        let (start, lam0) = self
+            .start
+            .clone()
+            .unwrap_or_else(|| (vec![0.0; model.n_dofs()], None));
+        let mut state = start.clone();
+        let initial: Vec<Pose> = self.bodies.iter().map(|mb| mb.body.pose).collect();
+        let mut poses = self.poses_at(0.0, &initial);
+        let mut lam =
+            lam0.unwrap_or_else(|| Multipliers::new(self.bodies.len(), self.surface.nodes.len()));
         // the start: no body may overlap the skin (at a node or between nodes)
         let gap_tol = ctl.tol_gap * model.size();
+        let reference_state = state.clone();
+        let reference_poses = poses.clone();
+        let reference = Reference {
+            state: &reference_state,
+            poses: &reference_poses,
+        };
         let mut overlaps: Vec<(usize, usize, f64)> = self
-            .candidates(&state, 0.0, &lam)
+            .candidates(&state, &poses, &reference, &lam)
             .list
             .iter()
-            .map(|c| (c.body, c.k, c.gap))
+            .map(|c| (c.body, c.k, c.gap.v))
             .collect();
+        // between the nodes the overlap allowed is that between contact points (skin_tol)
+        let skin_tol = self.skin_tol(ctl).max(gap_tol);
         overlaps.extend(
-            self.interior_penetrations(&state, 0.0, -gap_tol)
+            self.interior_penetrations(&state, &poses, -skin_tol)
                 .into_iter()
-                .map(|(b, k, _, g)| (b, k, g)),
+                .map(|(b, k, _, g)| (b, k, g + skin_tol - gap_tol)),
         );
         if let Some(&(body, k, gap)) = overlaps
             .iter()
@@ -918,9 +576,15 @@ impl<'m> ContactProblem<'m> {
             );
         }
         let step0 = ctl.travel / ctl.steps as f64;
-        match self.settle(&mut ws, &mut state, &mut lam, 0.0, ctl) {
-            Ok(c) => record(&mut path, 0.0, &state, c),
-            Err(e) => return fail(Error::Convergence(format!("at travel 0: {e}")), path),
+        let first = self.settle(
+            &mut ws, &mut state, &mut poses, &mut lam, &reference, 0.0, ctl,
+        );
+        match first {
+            Ok(c) => {
+                record(&mut path, 0.0, &state, &poses, c);
+                path.final_multipliers = lam.to_table();
+            }
+            Err(e) => return fail(self.step_error(e, 0.0, 0.0, 0.0), path),
         }
         let mut t = 0.0;
         let mut h = step0;
@@ -929,7 +593,7 @@ impl<'m> ContactProblem<'m> {
             if path.states.len() >= ctl.max_states {
                 return fail(
                     Error::Convergence(format!(
-                        "the path reached max_states = {} converged states at travel {t:.6e} m",
+                        "the path reached max_states = {} converged states at travel {t:.6e}",
                         ctl.max_states
                     )),
                     path,
@@ -942,13 +606,33 @@ impl<'m> ContactProblem<'m> {
                 t + h
             };
             let mut trial = state.clone();
+            self.apply_prescribed(&mut trial, &start, t_new);
+            let mut trial_poses = self.poses_at(t_new, &poses);
             let saved = lam.clone();
-            let mut outcome = self.settle(&mut ws, &mut trial, &mut lam, t_new, ctl);
+            let reference = Reference {
+                state: &state,
+                poses: &poses,
+            };
+            let mut outcome = self.settle(
+                &mut ws,
+                &mut trial,
+                &mut trial_poses,
+                &mut lam,
+                &reference,
+                t_new,
+                ctl,
+            );
             if outcome.is_ok() {
                 let moved = (0..model.n_nodes())
                     .map(|n| {
                         (trial[3 * n] - state[3 * n]).hypot(trial[3 * n + 1] - state[3 * n + 1])
                     })
+                    .chain(
+                        poses
+                            .iter()
+                            .zip(&trial_poses)
+                            .map(|(a, b)| (a.x - b.x).hypot(a.y - b.y)),
+                    )
                     .fold(0.0, f64::max);
                 let ratio = moved / (t_new - t);
                 if let Some(hit) = self
@@ -965,8 +649,10 @@ impl<'m> ContactProblem<'m> {
                 Ok(c) => {
                     let its = c.iterations;
                     path.n_iterations += its;
-                    record(&mut path, t_new, &trial, c);
+                    record(&mut path, t_new, &trial, &trial_poses, c);
+                    path.final_multipliers = lam.to_table();
                     state = trial;
+                    poses = trial_poses;
                     if t_new == target {
                         station += 1;
                     }
@@ -981,20 +667,7 @@ impl<'m> ContactProblem<'m> {
                     h = 0.5 * (t_new - t);
                     if h < ctl.min_step * step0 {
                         path.n_factorizations = ws.n_factorizations;
-                        let err = match e {
-                            StepFailure::Supported { .. } => {
-                                Error::Contact(format!("at travel {t_new:.6e} m: {e}"))
-                            }
-                            StepFailure::SelfContact(_) => Error::SelfContact(format!(
-                                "at travel {t_new:.6e} m (last state without it: {t:.6e} m): {e}"
-                            )),
-                            _ => Error::Convergence(format!(
-                                "the contact step from travel {t:.6e} m to {t_new:.6e} m did not \
-                                 converge even when cut to {:.3e} m: {e}",
-                                t_new - t
-                            )),
-                        };
-                        return fail(err, path);
+                        return fail(self.step_error(e, t, t_new, t_new - t), path);
                     }
                 }
             }
@@ -1002,17 +675,35 @@ impl<'m> ContactProblem<'m> {
         path.n_factorizations = ws.n_factorizations;
         Ok(path)
     }
+
+    /// The error a step that failed at its smallest size ends the path with.
+    fn step_error(&self, e: StepFailure, t: f64, t_new: f64, h: f64) -> Error {
+        match e {
+            StepFailure::Supported { .. } | StepFailure::Unheld { .. } => {
+                Error::Contact(format!("at travel {t_new:.6e}: {e}"))
+            }
+            StepFailure::SelfContact(_) => Error::SelfContact(format!(
+                "at travel {t_new:.6e} (last state without it: {t:.6e}): {e}"
+            )),
+            _ if t_new == 0.0 => Error::Convergence(format!("at travel 0: {e}")),
+            _ => Error::Convergence(format!(
+                "the contact step from travel {t:.6e} to {t_new:.6e} did not converge even \
+                 when cut to {h:.3e}: {e}"
+            )),
+        }
+    }
 }
 
-fn state_norm(ws: &Workspace, state: &[f64]) -> f64 {
-    ws.free_dofs
-        .iter()
-        .zip(&ws.disp_weight)
-        .map(|(&g, w)| (state[g] * w).abs())
-        .fold(0.0, f64::max)
-}
-
-fn record(path: &mut ContactPath, t: f64, state: &[f64], c: Converged) {
+fn record(path: &mut ContactPath, t: f64, state: &[f64], poses: &[Pose], c: Converged) {
+    let mut wrenches = vec![[0.0; 3]; poses.len()];
+    for p in &c.contacts {
+        let w = &mut wrenches[p.body];
+        let o = poses[p.body];
+        let f = [-p.force_vector[0], -p.force_vector[1]];
+        w[0] += f[0];
+        w[1] += f[1];
+        w[2] += (p.position[0] - o.x) * f[1] - (p.position[1] - o.y) * f[0];
+    }
     path.travel.push(t);
     path.states.push(state.to_vec());
     path.iterations.push(c.iterations);
@@ -1022,4 +713,7 @@ fn record(path: &mut ContactPath, t: f64, state: &[f64], c: Converged) {
     path.contacts.push(c.contacts);
     path.reactions.push(c.reactions);
     path.min_gaps.push(c.min_gaps);
+    path.poses
+        .push(poses.iter().map(|p| [p.x, p.y, p.angle]).collect());
+    path.wrenches.push(wrenches);
 }

@@ -10,7 +10,8 @@ use super::{array2, rows, PyModel};
 use crate::contact::selfcheck::{SelfContact, SelfContactCheck};
 use crate::contact::solve::ContactPath;
 use crate::contact::{
-    Body, ContactControl, ContactProblem, Motion, MovingBody, Pose, Shape, SkinElement, Surface,
+    Body, BodyLoad, ContactControl, ContactProblem, Motion, MovingBody, Pose, Shape, SkinElement,
+    Surface,
 };
 use crate::control::NewtonOptions;
 use crate::error::Error;
@@ -20,7 +21,8 @@ use crate::model::Model;
 type ContactResult<'py> = (Bound<'py, PyDict>, Option<(String, String)>);
 
 /// One body as passed from Python: (kind, parameters, vertices (v, 2), pose (x, y, angle),
-/// motion per metre of travel (dx, dy, dangle), friction).
+/// motion per unit travel (dx, dy, dangle), friction, and for a free body its load
+/// (Fx, Fy, M) and load per unit travel).
 type BodyTuple<'py> = (
     String,
     Vec<f64>,
@@ -28,6 +30,7 @@ type BodyTuple<'py> = (
     [f64; 3],
     [f64; 3],
     f64,
+    Option<([f64; 3], [f64; 3])>,
 );
 
 fn shape(kind: &str, p: &[f64], vertices: Vec<[f64; 2]>) -> Result<Shape, Error> {
@@ -111,6 +114,15 @@ fn path_dict<'py>(
     )?;
     let nb = p.min_gaps.first().map_or(0, |g| g.len());
     d.set_item("min_gaps", array2(py, (k, nb), p.min_gaps.concat())?)?;
+    let flat =
+        |v: &[Vec<[f64; 3]>]| -> Vec<f64> { v.iter().flatten().flatten().copied().collect() };
+    let poses = Array3::from_shape_vec((k, nb, 3), flat(&p.poses)).map_err(err)?;
+    let wrenches = Array3::from_shape_vec((k, nb, 3), flat(&p.wrenches)).map_err(err)?;
+    d.set_item("poses", poses.into_pyarray(py))?;
+    let (mn, mp) = &p.final_multipliers;
+    d.set_item("final_nodes", array2(py, (mn.len(), 3), mn.concat())?)?;
+    d.set_item("final_points", array2(py, (mp.len(), 6), mp.concat())?)?;
+    d.set_item("wrenches", wrenches.into_pyarray(py))?;
     let mut state = Vec::new();
     let mut body = Vec::new();
     let mut element = Vec::new();
@@ -121,6 +133,11 @@ fn path_dict<'py>(
     let mut nrm = Vec::new();
     let mut force = Vec::new();
     let mut gap = Vec::new();
+    let mut tangent = Vec::new();
+    let mut tforce = Vec::new();
+    let mut fvec = Vec::new();
+    let mut slip = Vec::new();
+    let mut stick = Vec::new();
     for (i, cs) in p.contacts.iter().enumerate() {
         for c in cs {
             state.push(i as i64);
@@ -133,6 +150,11 @@ fn path_dict<'py>(
             nrm.extend_from_slice(&c.normal);
             force.push(c.force);
             gap.push(c.gap);
+            tangent.extend_from_slice(&c.tangent);
+            tforce.push(c.tangential_force);
+            fvec.extend_from_slice(&c.force_vector);
+            slip.push(c.slip);
+            stick.push(c.sticking);
         }
     }
     let c = state.len();
@@ -147,6 +169,14 @@ fn path_dict<'py>(
     t.set_item("normal", array2(py, (c, 2), nrm)?)?;
     t.set_item("force", Array1::from_vec(force).into_pyarray(py))?;
     t.set_item("gap", Array1::from_vec(gap).into_pyarray(py))?;
+    t.set_item("tangent", array2(py, (c, 2), tangent)?)?;
+    t.set_item(
+        "tangential_force",
+        Array1::from_vec(tforce).into_pyarray(py),
+    )?;
+    t.set_item("force_vector", array2(py, (c, 2), fvec)?)?;
+    t.set_item("slip", Array1::from_vec(slip).into_pyarray(py))?;
+    t.set_item("sticking", Array1::from_vec(stick).into_pyarray(py))?;
     d.set_item("contacts", t)?;
     // the surface: its nodes in order and their arc lengths
     let mut snodes = Vec::new();
@@ -178,7 +208,7 @@ fn path_dict<'py>(
 /// `(kind, message)` with kind "contact", "convergence", "input" or "options"; `path` holds
 /// the converged states either way (the Python wrapper raises).
 #[pyfunction]
-#[pyo3(signature = (model, elements, sides, offsets, bodies, travel, steps, tol, tol_disp, max_iter, tol_gap, skin_tol, min_step, max_states, thickness=None, base=None, max_jump=20.0))]
+#[pyo3(signature = (model, elements, sides, offsets, bodies, travel, steps, tol, tol_disp, max_iter, tol_gap, skin_tol, min_step, max_states, thickness=None, base=None, max_jump=20.0, prescribed=Vec::new(), start=None, start_nodes=None, start_points=None))]
 #[allow(clippy::too_many_arguments)]
 fn solve_contact<'py>(
     py: Python<'py>,
@@ -199,6 +229,10 @@ fn solve_contact<'py>(
     thickness: Option<PyReadonlyArray1<'py, f64>>,
     base: Option<f64>,
     max_jump: f64,
+    prescribed: Vec<(usize, f64)>,
+    start: Option<PyReadonlyArray1<'py, f64>>,
+    start_nodes: Option<PyReadonlyArray2<'py, f64>>,
+    start_points: Option<PyReadonlyArray2<'py, f64>>,
 ) -> PyResult<ContactResult<'py>> {
     let model = model.get().inner.clone();
     let sides = sides.as_slice()?;
@@ -234,7 +268,7 @@ fn solve_contact<'py>(
         }
         let surface = Surface::new(&model, skin)?;
         let mut out = Vec::with_capacity(bodies.len());
-        for (kind, params, vertices, pose, motion, friction) in &bodies {
+        for (kind, params, vertices, pose, motion, friction, free) in &bodies {
             let verts: Vec<[f64; 2]> = rows::<2, f64>(py, vertices, "body vertices")
                 .map_err(|e| Error::InvalidInput(e.to_string()))?;
             let shape = shape(kind, params, verts)?;
@@ -254,6 +288,7 @@ fn solve_contact<'py>(
                     dy: motion[1],
                     dangle: motion[2],
                 },
+                free: free.map(|(load, rate)| BodyLoad { load, rate }),
             });
         }
         Ok((surface, out))
@@ -280,9 +315,25 @@ fn solve_contact<'py>(
         Some(t) => Some(t.as_slice()?.to_vec()),
         None => None,
     };
-    let problem =
-        ContactProblem::new(&model, surface.clone(), moving).and_then(|p| match &thickness {
+    let start: Option<Vec<f64>> = match start {
+        Some(s) => Some(s.as_slice()?.to_vec()),
+        None => None,
+    };
+    let multipliers = match (start_nodes, start_points) {
+        (Some(n), Some(p)) => Some((
+            rows::<3, f64>(py, &n, "start multipliers")?,
+            rows::<6, f64>(py, &p, "start points")?,
+        )),
+        _ => None,
+    };
+    let problem = ContactProblem::new(&model, surface.clone(), moving)
+        .and_then(|p| match &thickness {
             Some(t) => p.with_self_contact_check(t, base),
+            None => Ok(p),
+        })
+        .and_then(|p| p.with_prescribed_motion(prescribed))
+        .and_then(|p| match start {
+            Some(s) => p.with_start(s, multipliers),
             None => Ok(p),
         });
     let problem = match problem {
