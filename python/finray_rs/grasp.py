@@ -1,0 +1,278 @@
+"""Grasping: two fingers closing on an object, grasp metrics, and the hold force.
+
+A :class:`Gripper` places two fingers face to face: the *right* finger is the given finger
+moved by +opening/2 along x (its contact side, the line x = 0 of the finger, then faces -x at
+x = +opening/2); the *left* finger is its mirror image (or another finger, mirrored) at
+x = -opening/2. Both are clamped at their bases (y = 0) to jaws that close symmetrically:
+a closing travel d moves each base by d/2 toward x = 0 (a parallel-jaw gripper).
+
+:func:`grasp` closes the jaws on an object. The object is either *free* (its pose is an
+unknown, in equilibrium under the contact forces and its ``load``) or held on a prescribed
+path. :func:`hold_force` then holds the jaws and pulls the object (by default along +y, out
+of the grasp toward the fingertips) with a growing force until it slips: the largest pull with
+an equilibrium is the hold force. Friction is Coulomb's law with true stick (see
+``docs/contact.md``); μ = 0 holds nothing (hold force 0, not an error).
+
+Units: SI (m, N, rad). Sign conventions: the squeeze force is the normal contact force on one
+finger, summed (≥ 0); pull forces act on the object.
+
+    >>> import finray_rs as fr
+    >>> from finray_rs.contact import Circle
+    >>> from finray_rs.grasp import Gripper, grasp, hold_force
+    >>> g = Gripper(fr.FinRay(elems_per_segment=4), opening=0.025)
+    >>> cyl = Circle(0.010, y=0.0288, friction=0.5, free=True)
+    >>> closed = grasp(g, cyl, travel=0.020, steps=20)
+    >>> round(float(closed.squeeze[-1]), 3)       # N on one finger at 20 mm of closing
+    0.556
+    >>> h = hold_force(closed, max_force=2.0)
+    >>> round(h.force, 3)                         # N: the pull the grasp resists
+    0.493
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from .contact import ContactSolution, Surface, _Body, contact_surface, solve_contact
+from .errors import ConvergenceError, ModelError
+from .model import Model
+
+__all__ = ["Gripper", "GraspSolution", "HoldForce", "grasp", "hold_force"]
+
+
+def _finger_model(finger) -> Model:
+    model = getattr(finger, "model", None)
+    if not isinstance(model, Model):
+        raise ModelError(f"a gripper finger must be a FinRay or JointFinRay, got {type(finger).__name__}")
+    return model
+
+
+class Gripper:
+    """Two fingers face to face, their contact sides ``opening`` [m] apart (skin to skin
+    minus the skins' offsets: the distance between the two contact-side centerlines).
+
+    Args:
+        finger: the right finger (:class:`finray_rs.FinRay` or :class:`finray_rs.JointFinRay`).
+        opening: distance [m] between the two contact-side centerlines at zero travel, > 0.
+        other: the left finger (default: the same design), mirrored about x = 0.
+
+    Attributes:
+        model: one :class:`finray_rs.Model` holding both fingers (right finger's nodes
+            first); ``surface``: both contact sides' outer skins; ``n_right``: the right
+            finger's node count (its nodes are ``0..n_right``); ``m_right`` its element count.
+    """
+
+    def __init__(self, finger, opening: float, other=None):
+        opening = float(opening)
+        if not (np.isfinite(opening) and opening > 0):
+            raise ModelError(f"opening must be finite and > 0, got {opening}")
+        other = finger if other is None else other
+        parts = []
+        for f, sign in ((finger, 1.0), (other, -1.0)):
+            d = _finger_model(f).description()
+            nodes = d["nodes"].copy()
+            nodes[:, 0] = sign * nodes[:, 0] + sign * 0.5 * opening
+            s = contact_surface(f)
+            parts.append((d, nodes, s, sign))
+        (da, na, sa, _), (db, nb, sb, _) = parts
+        self.n_right, self.m_right = len(na), len(da["elements"])
+
+        def cat(key):
+            if da[key] is None and db[key] is None:
+                return None
+            if (da[key] is None) != (db[key] is None):
+                raise ModelError("both fingers must use the same beam theory (shear rigidity or not)")
+            return np.concatenate([da[key], db[key]])
+
+        self.model = Model(
+            np.vstack([na, nb]),
+            np.vstack([da["elements"], db["elements"] + self.n_right]),
+            E=cat("E"), A=cat("A"), I=cat("I"), shear=cat("shear"),
+            supports=np.vstack([da["supports"], db["supports"]]),
+            releases=np.vstack([da["releases"], db["releases"]]),
+        )
+        # mirroring turns the skin's side: the left finger's contact skin faces +x
+        self.surface = Surface(
+            np.concatenate([sa.elements, sb.elements + self.m_right]),
+            np.concatenate([sa.side, -sb.side]),
+            np.concatenate([sa.offset, sb.offset]),
+        )
+        self.opening = opening
+        self.fingers = (finger, other)
+        fixed = self.model.description()["supports"]
+        base = np.flatnonzero(fixed.any(axis=1))
+        self._base_right = base[base < self.n_right]
+        self._base_left = base[base >= self.n_right]
+
+    def base_motion(self) -> list[tuple[int, int, float]]:
+        """(node, dof, rate): each jaw closes by half the travel."""
+        return [(int(i), 0, -0.5) for i in self._base_right] + [(int(i), 0, 0.5) for i in self._base_left]
+
+    def finger_of(self, element: np.ndarray) -> np.ndarray:
+        """0 for an element of the right finger, 1 for the left one."""
+        return (np.asarray(element) >= self.m_right).astype(int)
+
+    def __repr__(self) -> str:
+        return f"Gripper(opening={self.opening:.6g} m, {self.model.n_nodes} nodes, {self.model.n_elements} elements)"
+
+
+@dataclass
+class GraspSolution:
+    """The closing of a gripper on an object: per converged state k,
+
+    ``travel`` (k,) closing travel [m]; ``squeeze`` (k,) the squeeze force [N]: the normal
+    contact forces on the right finger, summed (``docs/scenes.md`` §4); ``jaw_force`` (k,) the
+    x force the right jaw exerts on its finger's base, toward the object positive; ``pose`` (k, 3) the object's
+    (x, y, angle); ``contact_length`` (k, 2) [m] and ``wrap_angle`` (k, 2) [rad] per finger
+    (right, left); ``n_regions`` (k, 2); ``peak_pressure`` (k,) [N/m] (largest line pressure:
+    it grows at the edges of a contact region as the mesh is refined, see
+    :meth:`ContactSolution.pressure`); ``stiffness`` (k,) d squeeze / d travel [N/m];
+    ``sliding`` (k,) number of sliding contact points; ``solution`` the full
+    :class:`ContactSolution` (stick/slip, forces and gaps per point).
+    """
+
+    gripper: Gripper
+    obj: _Body
+    solution: ContactSolution
+    travel: np.ndarray
+    squeeze: np.ndarray
+    jaw_force: np.ndarray
+    pose: np.ndarray
+    contact_length: np.ndarray
+    wrap_angle: np.ndarray
+    n_regions: np.ndarray
+    peak_pressure: np.ndarray
+    stiffness: np.ndarray
+    sliding: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.travel)
+
+    def __repr__(self) -> str:
+        if len(self) == 0:
+            return "GraspSolution(no converged state)"
+        return (f"GraspSolution({len(self)} states, travel 0..{1e3 * self.travel[-1]:.4g} mm, "
+                f"squeeze {self.squeeze[-1]:.4g} N, contact {1e3 * self.contact_length[-1].sum():.3g} mm)")
+
+
+def _metrics(g: Gripper, obj: _Body, sol: ContactSolution) -> GraspSolution:
+    k = len(sol)
+    right = np.arange(g.n_right)
+    jaw = -sol.reactions[:, right, 0].sum(axis=1) if k else np.zeros(0)
+    squeeze = np.zeros(k)
+    length = np.zeros((k, 2))
+    wrap = np.zeros((k, 2))
+    regions = np.zeros((k, 2), dtype=int)
+    peak = np.zeros(k)
+    sliding = np.zeros(k, dtype=int)
+    for i in range(k):
+        pts = sol.points(i)
+        sliding[i] = sum(not p.sticking for p in pts) if obj.friction > 0 else len(pts)
+        if not pts:
+            continue
+        fingers = g.finger_of(np.array([p.element for p in pts]))
+        squeeze[i] = sum(p.force for p, f in zip(pts, fingers) if f == 0)
+        centre = sol.poses[i, 0, :2]
+        for f in (0, 1):
+            mine = [p for p, ff in zip(pts, fingers) if ff == f]
+            if not mine:
+                continue
+            regs = [r for r in sol.regions(i) if any(r[0] <= p.s <= r[1] for p in mine)]
+            regions[i, f] = len(regs)
+            length[i, f] = sum(b - a for a, b in regs)
+            ang = np.unwrap(sorted(np.arctan2(p.position[1] - centre[1], p.position[0] - centre[0]) for p in mine))
+            wrap[i, f] = float(ang.max() - ang.min())
+        _, p = sol.pressure(i)
+        peak[i] = float(p.max()) if p.size else 0.0
+    stiffness = np.gradient(squeeze, sol.travel) if k > 1 else np.zeros(k)
+    return GraspSolution(g, obj, sol, sol.travel.copy(), squeeze, jaw, sol.poses[:, 0, :].copy(),
+                         length, wrap, regions, peak, stiffness, sliding)
+
+
+def grasp(gripper: Gripper, obj: _Body, *, travel: float, steps: int = 20, **options: Any) -> GraspSolution:
+    """Close ``gripper`` by ``travel`` [m] on ``obj`` (a free body, or one on a prescribed
+    path), in ``steps`` equal steps; ``options`` go to :func:`finray_rs.contact.solve_contact`
+    (tolerances, ``max_jump``, ...).
+
+    Raises the errors of :func:`~finray_rs.contact.solve_contact` (each with the converged
+    path in ``.solution``): ``ContactError`` for an object that starts inside a finger, or a
+    loaded free object that nothing holds; ``SelfContactError`` when the fingers touch each
+    other or themselves; ``ConvergenceError``.
+    """
+    if not isinstance(gripper, Gripper):
+        raise ModelError(f"grasp needs a Gripper, got {type(gripper).__name__}")
+    sol = solve_contact(gripper.model, [obj], surface=gripper.surface, travel=travel, steps=steps,
+                        base_motion=gripper.base_motion(), **options)
+    return _metrics(gripper, obj, sol)
+
+
+@dataclass
+class HoldForce:
+    """The largest pull a grasp resists: ``force`` [N] along ``direction``, known to lie in
+    ``bracket`` (the last pull with an equilibrium and the first without, to the search's
+    resolution; ``error`` is half its width); ``limit``: "slip" (every contact point slides
+    at the last state, |λt| = μλn) or "max_force" (the grasp held the largest pull tried);
+    ``solution``: the pull path (travel = pull force [N])."""
+
+    force: float
+    bracket: tuple[float, float]
+    error: float
+    limit: str
+    direction: np.ndarray
+    solution: ContactSolution
+
+    def __repr__(self) -> str:
+        return f"HoldForce({self.force:.6g} ± {self.error:.2g} N, limit={self.limit!r})"
+
+
+def hold_force(closed: GraspSolution, *, direction: Sequence[float] = (0.0, 1.0), max_force: float = 10.0,
+               steps: int = 40, rtol: float = 1e-4, **options: Any) -> HoldForce:
+    """Hold the jaws at the last state of ``closed`` and pull the object along
+    ``direction`` (unit vector, default +y: out of the grasp toward the fingertips) with a
+    force growing from 0 to ``max_force`` [N] until no equilibrium exists.
+
+    The pull path takes ``steps`` equal steps, cut in halves where no equilibrium is found,
+    down to ``rtol × max_force / steps``: the hold force is known to that resolution.
+    ``options`` go to :func:`finray_rs.contact.solve_contact`.
+
+    Raises:
+        ModelError: the object is not free, or ``direction``/``max_force`` are invalid.
+        ConvergenceError: the pull path stopped while some contact point still sticks
+            (not a slip of the whole grasp): its ``solution`` holds the path.
+    """
+    obj = closed.obj
+    if not obj.free:
+        raise ModelError("hold_force needs a free object (free=True)")
+    d = np.asarray(direction, dtype=float).ravel()
+    if d.shape != (2,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
+        raise ModelError(f"direction must be a finite nonzero (dx, dy), got {direction!r}")
+    d = d / np.linalg.norm(d)
+    max_force = float(max_force)
+    if not (np.isfinite(max_force) and max_force > 0):
+        raise ModelError(f"max_force must be finite and > 0, got {max_force}")
+    sol0 = closed.solution
+    if len(sol0) == 0:
+        raise ModelError("the grasp has no converged state to pull from")
+    x, y, a = (float(v) for v in sol0.poses[-1, 0])
+    pulled = obj.moved(x=x, y=y, angle=a, load=obj.load, load_rate=(d[0], d[1], 0.0))
+    step = max_force / steps
+    options.setdefault("max_jump", np.inf)
+    try:
+        path = solve_contact(closed.gripper.model, [pulled], surface=closed.gripper.surface, travel=max_force,
+                             steps=steps, start=sol0, min_step=rtol, **options)
+    except ConvergenceError as e:
+        path = e.solution
+        if path is None or len(path) == 0:
+            raise
+        last = path.points(len(path) - 1)
+        mu = obj.friction
+        slides = all(abs(p.tangential_force) >= mu * p.force * (1 - 1e-3) - 1e-12 for p in last)
+        if not slides:
+            raise
+        lo = float(path.travel[-1])
+        hi = lo + rtol * step
+        return HoldForce(lo, (lo, hi), 0.5 * (hi - lo), "slip", d, path)
+    return HoldForce(max_force, (max_force, np.inf), np.inf, "max_force", d, path)

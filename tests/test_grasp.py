@@ -1,0 +1,168 @@
+"""Frictional contact, free bodies and grasping (finray_rs.grasp, finray_rs.contact).
+
+References are computed another way than the contact solve: global force and moment balance
+of every finger from its internal forces (numpy), Coulomb's law checked point by point, the
+mirror symmetry of the gripper, a solve continued from its midpoint against one in a single
+run, and μ → 0 against the frictionless solve.
+"""
+
+import numpy as np
+import pytest
+
+import finray_rs as fr
+from finray_rs.contact import Circle, solve_contact
+from finray_rs.errors import ModelError
+from finray_rs.grasp import Gripper, grasp, hold_force
+
+Y_C2 = 0.0288  # height of C2 of the default finger [m]
+
+
+@pytest.fixture(scope="module")
+def gripper():
+    return Gripper(fr.FinRay(elems_per_segment=4), opening=0.025)
+
+
+@pytest.fixture(scope="module")
+def closed(gripper):
+    cyl = Circle(0.010, y=Y_C2, friction=0.5, free=True)
+    return grasp(gripper, cyl, travel=0.020, steps=20)
+
+
+def test_every_state_balances_each_finger_and_the_object(gripper, closed):
+    sol = closed.solution
+    model = gripper.model
+    free = ~model.description()["supports"]
+    n_r = gripper.n_right
+    assert len(sol) > 20 and closed.jaw_force[-1] > 0.3 and closed.squeeze[-1] > 0.3
+    for k in range(len(sol)):
+        u = sol.displacements[k]
+        fint = model.internal_force(u)
+        # the free dofs balance (consistent contact loads are internal to the solve, so each
+        # finger is checked through its resultant: supports + contact forces on it cancel)
+        support = np.where(free, 0.0, fint)
+        x = sol.positions[k]
+        f_obj = np.zeros(2)
+        for finger, nodes in ((0, slice(0, n_r)), (1, slice(n_r, None))):
+            pts = [p for p in sol.points(k) if gripper.finger_of(p.element) == finger]
+            fc = sum((p.force_vector for p in pts), np.zeros(2))
+            f_obj -= fc
+            r = support[nodes]
+            xs = x[nodes]
+            scale = max(1e-3, np.abs(fc).max())
+            assert np.allclose(r[:, :2].sum(axis=0) + fc, 0.0, atol=1e-7 * scale)
+            m_sup = r[:, 2].sum() + np.sum(xs[:, 0] * r[:, 1] - xs[:, 1] * r[:, 0])
+            m_con = sum(p.position[0] * p.force_vector[1] - p.position[1] * p.force_vector[0] for p in pts)
+            assert abs(m_sup + m_con) <= 1e-7 * scale * 0.1
+        # the free object carries no load while closing: the fingers' forces on it cancel
+        assert np.allclose(f_obj, 0.0, atol=1e-7 * max(1e-3, closed.squeeze[k]))
+        assert np.allclose(sol.wrenches[k, 0, :2], f_obj, atol=1e-12 + 1e-9 * np.abs(f_obj).max())
+        assert sol.residuals[k] <= 1e-8
+
+
+def test_coulomb_law_holds_at_every_contact_point(closed):
+    sol = closed.solution
+    mu = closed.obj.friction
+    gap_tol = 1e-9 * np.ptp(sol.nodes, axis=0).max() * 2
+    for k in range(len(sol)):
+        for p in sol.points(k):
+            assert p.force >= 0.0
+            assert abs(p.gap) <= gap_tol
+            assert abs(p.tangential_force) <= mu * p.force * (1 + 1e-9) + 1e-12
+            if p.sticking:
+                assert abs(p.slip) <= gap_tol
+            else:
+                # sliding: the force sits on the cone and opposes the slip
+                assert abs(abs(p.tangential_force) - mu * p.force) <= 1e-9 * p.force
+                assert p.tangential_force * p.slip <= 0.0
+
+
+def test_the_mirrored_gripper_grasps_symmetrically(gripper, closed):
+    sol = closed.solution
+    n_r = gripper.n_right
+    left = sol.reactions[:, n_r:, 0].sum(axis=1)
+    assert np.allclose(left, closed.jaw_force, rtol=1e-7, atol=1e-9)
+    left_normal = [sum(p.force for p in sol.points(k) if gripper.finger_of(p.element) == 1) for k in range(len(sol))]
+    assert np.allclose(left_normal, closed.squeeze, rtol=1e-7, atol=1e-12)
+    assert np.all(np.abs(closed.pose[:, 0]) <= 1e-9)
+    assert np.all(np.abs(closed.pose[:, 2]) <= 1e-9)
+    # the Fin-Ray wraps: the object is drawn toward the base as the jaws close
+    assert closed.pose[-1, 1] < Y_C2 - 5e-4
+    assert np.all(np.diff(closed.jaw_force[closed.travel > 0.0045]) > 0)
+
+
+def test_a_grasp_continued_from_its_midpoint_equals_one_run(gripper, closed):
+    cyl = closed.obj
+    half = grasp(gripper, cyl, travel=0.010, steps=10)
+    x, y, a = half.pose[-1]
+    rest = solve_contact(gripper.model, [cyl.moved(x=x, y=y, angle=a)], surface=gripper.surface,
+                         travel=0.010, steps=10, base_motion=gripper.base_motion(), start=half.solution)
+    k = int(np.argmin(np.abs(closed.travel - 0.020)))
+    assert np.allclose(rest.displacements[-1], closed.solution.displacements[k], atol=1e-9)
+    assert abs(rest.poses[-1, 0, 1] - closed.pose[k, 1]) <= 1e-9
+
+
+def test_hold_force_is_where_every_contact_slides(closed):
+    h = hold_force(closed, max_force=2.0)
+    assert h.limit == "slip"
+    last = h.solution.points(len(h.solution) - 1)
+    mu = closed.obj.friction
+    for p in last:
+        assert abs(p.tangential_force) == pytest.approx(mu * p.force, rel=1e-3)
+    # the object balances the pull at every state of the pull path
+    assert np.allclose(h.solution.wrenches[:, 0, 1], -h.solution.travel, atol=1e-8)
+    assert h.bracket[0] <= h.force <= h.bracket[1] and h.error < 1e-3 * h.force
+    assert 0.2 < h.force < 2.0
+    # less friction holds less
+    weaker = grasp(closed.gripper, closed.obj.moved(friction=0.25), travel=0.020, steps=20)
+    assert hold_force(weaker, max_force=2.0).force < h.force
+
+
+def test_vanishing_friction_is_the_frictionless_press():
+    finger = fr.FinRay(elems_per_segment=4)
+    y = finger.nodes[finger.node(3), 1]
+
+    def press(mu, steps=20):
+        cyl = Circle(0.020, x=-0.0005 - 0.020, y=y, motion=(1.0, 0.0), friction=mu)
+        return solve_contact(finger, [cyl], travel=0.010, steps=steps)
+
+    a, b = press(0.0), press(1e-9)
+    # The frictionless press itself differs by 1.3e-4 between 5 and 20 steps: the skin's
+    # contact points are placed to skin_tol (1e-3 of the skin thickness) along a path that
+    # depends on the sub-steps, and the tiny friction takes other sub-steps (it cuts steps
+    # where a point's friction state changes). That bounds the agreement here.
+    f0 = np.linalg.norm(a.force()[-1])
+    drift = np.linalg.norm(press(0.0, steps=5).force()[-1] - a.force()[-1]) / f0
+    assert drift < 5e-4
+    assert np.linalg.norm(a.force()[-1] - b.force()[-1]) <= 5e-4 * f0
+    c = press(0.5)
+    # friction drags the skin along the cylinder: the force turns toward the fingertip
+    assert c.force()[-1][1] > a.force()[-1][1] + 0.1
+
+
+def test_bad_grasp_input_is_named():
+    finger = fr.FinRay(elems_per_segment=2)
+    with pytest.raises(ModelError, match="opening"):
+        Gripper(finger, opening=0.0)
+    with pytest.raises(ModelError, match="free=True"):
+        Circle(0.01, load=(0.0, -1.0))
+    g = Gripper(finger, opening=0.025)
+    fixed = grasp(g, Circle(0.010, y=Y_C2, x=0.0), travel=0.002, steps=2)
+    with pytest.raises(ModelError, match="free object"):
+        hold_force(fixed)
+    with pytest.raises(ModelError, match="base_motion"):
+        solve_contact(g.model, [Circle(0.01, y=Y_C2)], surface=g.surface, travel=0.001,
+                      base_motion=[(10_000, 0, 1.0)])
+    with pytest.raises(ModelError, match="not a supported dof"):
+        solve_contact(g.model, [Circle(0.01, y=Y_C2)], surface=g.surface, travel=0.001,
+                      base_motion=[(5, 0, 1.0)])
+    with pytest.raises(ModelError, match="start"):
+        solve_contact(g.model, [Circle(0.01, y=Y_C2)], surface=g.surface, travel=0.001,
+                      start=np.zeros((3, 3)))
+
+
+def test_an_object_out_of_reach_gives_zero_squeeze():
+    g = Gripper(fr.FinRay(elems_per_segment=2), opening=0.060)
+    out = grasp(g, Circle(0.005, y=Y_C2, friction=0.5, free=True), travel=0.010, steps=5)
+    assert np.all(np.abs(out.jaw_force) <= 1e-12) and np.all(out.squeeze == 0.0)
+    assert np.all(out.contact_length == 0.0)
+    assert np.all(out.pose[:, 1] == Y_C2)
