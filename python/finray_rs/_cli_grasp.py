@@ -1,0 +1,216 @@
+"""``finray grasp``: two fingers closing on a free cylinder, written as a report folder.
+
+Options in the CLI's units (mm, N, deg); the report (``grasp.md``, ``grasp.csv``, figures)
+states its units in every header.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sys
+import time
+from argparse import Namespace
+
+__all__ = ["add_grasp", "grasp_command"]
+
+_EXAMPLES = """\
+examples:
+  finray grasp                              R = 10 mm cylinder at C2, mu = 0.5, 20 mm closing
+  finray grasp --radius 20 --at 3 --mu 0.3 --hold-at 10,20
+  finray grasp --no-plot --out grasp_report
+  finray grasp --animate                    also grasp.gif (the closing)
+"""
+
+
+def add_grasp(sub) -> None:
+    """Register the ``grasp`` subcommand on an argparse subparsers object."""
+    from argparse import RawDescriptionHelpFormatter
+
+    from ._cli_args import MAX_CROSSBEAMS, MAX_ELEMS, bounded_int, finite_float, force_list, positive_float
+
+    p = sub.add_parser(
+        "grasp", help="two fingers closing on a free cylinder: squeeze and hold force",
+        description="Close a parallel-jaw gripper of two mirrored fingers on a free rigid cylinder with "
+        "Coulomb friction: squeeze force, contact, the object's pose against travel, and the hold force "
+        "(the largest pull along +y the grasp resists) at chosen travels. Writes a report folder. "
+        "Units: mm, N, deg.", epilog=_EXAMPLES, formatter_class=RawDescriptionHelpFormatter)
+    p.add_argument("--radius", type=positive_float, default=10.0, metavar="MM", help="cylinder radius [mm] (default 10)")
+    p.add_argument("--at", type=bounded_int(1, MAX_CROSSBEAMS), default=2, metavar="K",
+                   help="the cylinder's centre at the height of junction C_K (default 2)")
+    p.add_argument("--mu", type=finite_float, default=0.5, help="friction coefficient (default 0.5)")
+    p.add_argument("--travel", type=positive_float, default=20.0, metavar="MM",
+                   help="closing travel of the two jaws together [mm] (default 20)")
+    p.add_argument("--steps", type=bounded_int(1, 10_000), default=20, help="closing steps (default 20)")
+    p.add_argument("--opening", type=positive_float, default=None, metavar="MM",
+                   help="distance between the contact sides at zero travel [mm] (default 2R + 4)")
+    p.add_argument("--hold-at", type=force_list, default=None, metavar="MM1,MM2",
+                   help="travels [mm] at which to measure the hold force (default: the final travel)")
+    p.add_argument("--max-pull", type=positive_float, default=10.0, metavar="N",
+                   help="largest pull tried by the hold-force search [N] (default 10)")
+    p.add_argument("--crossbeams", "-k", type=bounded_int(1, MAX_CROSSBEAMS), default=4, metavar="K",
+                   help="crossbeams of both fingers (default 4)")
+    p.add_argument("--elems", type=bounded_int(1, MAX_ELEMS), default=4, metavar="N",
+                   help="elements per segment (default 4)")
+    p.add_argument("--out", default="finray_grasp", metavar="DIR", help="report folder (default finray_grasp)")
+    p.add_argument("--no-plot", action="store_true", help="tables and CSV only (no matplotlib needed)")
+    p.add_argument("--animate", action="store_true", help="also write grasp.gif, the closing")
+
+
+def _progress(text: str) -> None:
+    if sys.stderr.isatty():
+        print(f"\r{text}", end="", file=sys.stderr, flush=True)
+
+
+def grasp_command(args: Namespace) -> int:
+    """Run ``finray grasp``; returns the exit code (0 ok, 1 a model/solver/output error)."""
+    import numpy as np
+
+    from . import FinRay
+    from ._cli_commands import _plot_check, error
+    from .contact import Circle
+    from .errors import FinRayError
+    from .grasp import Gripper, grasp, hold_force
+
+    hint = _plot_check(args.no_plot or False)
+    if hint and not args.no_plot:
+        return error(hint)
+    if args.mu < 0:
+        return error(f"--mu must be >= 0, got {args.mu:g}")
+    r = 1e-3 * args.radius
+    try:
+        finger = FinRay(n_crossbeams=args.crossbeams, elems_per_segment=args.elems)
+        if args.at > args.crossbeams:
+            return error(f"--at {args.at}: the finger has junctions C1..C{args.crossbeams}")
+        y = float(finger.nodes[finger.node(args.at), 1])
+        opening = 1e-3 * args.opening if args.opening is not None else 2 * r + 0.004
+        gripper = Gripper(finger, opening=opening)
+        cyl = Circle(r, y=y, friction=args.mu, free=True)
+        t0 = time.perf_counter()
+        closed = grasp(gripper, cyl, travel=1e-3 * args.travel, steps=args.steps)
+        t_close = time.perf_counter() - t0
+    except FinRayError as e:
+        return error(f"the grasp did not close: {e}")
+    holds = []
+    travels = [args.travel] if args.hold_at is None else list(args.hold_at)
+    for i, tr in enumerate(travels):
+        _progress(f"hold force {i + 1}/{len(travels)} at {tr:g} mm")
+        try:
+            if abs(tr - args.travel) < 1e-9:
+                c = closed
+            else:
+                c = grasp(gripper, cyl, travel=1e-3 * tr, steps=max(1, round(args.steps * tr / args.travel)))
+            t0 = time.perf_counter()
+            h = hold_force(c, max_force=args.max_pull)
+            holds.append((tr, h, time.perf_counter() - t0))
+        except FinRayError as e:
+            holds.append((tr, e, 0.0))
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, "grasp.csv"), "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["travel_mm", "squeeze_N", "jaw_force_N", "object_x_mm", "object_y_mm", "object_angle_deg",
+                    "contact_length_right_mm", "contact_length_left_mm", "peak_pressure_N_per_mm", "sliding_points"])
+        for k in range(len(closed)):
+            w.writerow([f"{1e3 * closed.travel[k]:.6g}", f"{closed.squeeze[k]:.6g}", f"{closed.jaw_force[k]:.6g}",
+                        f"{1e3 * closed.pose[k, 0]:.6g}", f"{1e3 * closed.pose[k, 1]:.6g}",
+                        f"{math.degrees(closed.pose[k, 2]):.6g}", f"{1e3 * closed.contact_length[k, 0]:.6g}",
+                        f"{1e3 * closed.contact_length[k, 1]:.6g}", f"{1e-3 * closed.peak_pressure[k]:.6g}",
+                        int(closed.sliding[k])])
+    lines = [
+        f"# Grasp of a cylinder (R = {args.radius:g} mm, μ = {args.mu:g}) by two mirrored Fin-Ray fingers",
+        "",
+        f"k = {args.crossbeams}, {args.elems} elements per segment; the cylinder free, centred at the height of "
+        f"C{args.at} ({1e3 * y:.2f} mm); contact sides {1e3 * opening:g} mm apart at zero travel; each jaw closes "
+        f"by half the travel. Closing: {len(closed)} states in {t_close:.2f} s. Scene and conventions: "
+        "docs/grasp.md of finray_rs.",
+        "",
+        "| travel [mm] | squeeze [N] | jaw force [N] | object y [mm] | contact per finger [mm] | sliding points |",
+        "|---|---|---|---|---|---|",
+    ]
+    stride = max(1, len(closed) // 10)
+    for k in list(range(0, len(closed), stride)) + ([len(closed) - 1] if (len(closed) - 1) % stride else []):
+        lines.append(f"| {1e3 * closed.travel[k]:.3f} | {closed.squeeze[k]:.4f} | {closed.jaw_force[k]:.4f} | "
+                     f"{1e3 * closed.pose[k, 1]:.3f} | {1e3 * closed.contact_length[k, 0]:.2f} | {closed.sliding[k]} |")
+    lines += ["", "## Hold force (pull along +y, jaws held)", "",
+              "| travel [mm] | hold force [N] | ± (search resolution) [N] | limit | time [s] |", "|---|---|---|---|---|"]
+    for tr, h, dt in holds:
+        if isinstance(h, Exception):
+            lines.append(f"| {tr:g} | — | — | {type(h).__name__}: {str(h)[:80]} | — |")
+        else:
+            lines.append(f"| {tr:g} | {h.force:.5f} | {h.error:.1e} | {h.limit} | {dt:.2f} |")
+    lines += ["", "The ± is the resolution of the hold-force search; the mesh error is not estimated here "
+              "(4 elements per segment: about 0.2 % on contact forces at 10 mm, docs/benchmarks/contact.md).", ""]
+    with open(os.path.join(args.out, "grasp.md"), "w") as fh:
+        fh.write("\n".join(lines))
+    print("\n".join(lines))
+    if not args.no_plot:
+        _figures(args, gripper, closed, holds)
+    print(f"report written to {args.out}/")
+    return 0
+
+
+def _draw(ax, gripper, closed, k, color, alpha=1.0) -> None:
+    import numpy as np
+    from matplotlib.patches import Circle as Disc
+
+    sol = closed.solution
+    x = 1e3 * sol.positions[k]
+    for a, b in gripper.model.description()["elements"]:
+        ax.plot(x[[a, b], 0], x[[a, b], 1], color=color, lw=1.0, alpha=alpha)
+    cx, cy = 1e3 * closed.pose[k, :2]
+    ax.add_patch(Disc((cx, cy), 1e3 * closed.obj.radius, fill=False, color=color, alpha=alpha, lw=1.2))
+    pts = sol.points(k)
+    if pts:
+        p = np.array([1e3 * q.position for q in pts])
+        ax.plot(p[:, 0], p[:, 1], "o", ms=3, color="crimson", alpha=alpha)
+
+
+def _figures(args, gripper, closed, holds) -> None:
+    from ._mpl import require_matplotlib
+
+    require_matplotlib()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.8), constrained_layout=True)
+    ax = axes[0]
+    n = len(closed)
+    for k, c in zip(sorted({0, n // 3, 2 * n // 3, n - 1}), ("0.75", "0.55", "0.35", "black")):
+        _draw(ax, gripper, closed, k, c)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_title("fingers and object while closing (grey: earlier; red: contact points)", fontsize=9)
+    ax = axes[1]
+    ax.plot(1e3 * closed.travel, closed.squeeze, label="squeeze force (one finger)")
+    ok = [(tr, h.force) for tr, h, _ in holds if not isinstance(h, Exception)]
+    if ok:
+        ax.plot([t for t, _ in ok], [f for _, f in ok], "s", label="hold force (pull along +y)")
+    ax.set_xlabel("closing travel [mm]")
+    ax.set_ylabel("force [N]")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.savefig(os.path.join(args.out, "grasp.png"), dpi=130)
+    plt.close(fig)
+    if args.animate:
+        from matplotlib.animation import FuncAnimation, PillowWriter
+
+        fig, ax = plt.subplots(figsize=(5, 5), constrained_layout=True)
+        xs = 1e3 * closed.solution.positions
+        lim = (xs[..., 0].min() - 5, xs[..., 0].max() + 5, xs[..., 1].min() - 5, xs[..., 1].max() + 5)
+
+        def frame(k):
+            ax.clear()
+            _draw(ax, gripper, closed, k, "black")
+            ax.set_xlim(lim[0], lim[1])
+            ax.set_ylim(lim[2], lim[3])
+            ax.set_aspect("equal")
+            ax.set_title(f"travel {1e3 * closed.travel[k]:.2f} mm, squeeze {closed.squeeze[k]:.3f} N", fontsize=9)
+
+        FuncAnimation(fig, frame, frames=len(closed)).save(os.path.join(args.out, "grasp.gif"), writer=PillowWriter(fps=8))
+        plt.close(fig)

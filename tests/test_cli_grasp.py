@@ -1,0 +1,45 @@
+"""``finray grasp``: the report folder and its numbers against the grasp API."""
+
+import csv
+
+import numpy as np
+import pytest
+
+import finray_rs as fr
+from finray_rs.cli import main
+from finray_rs.contact import Circle
+from finray_rs.grasp import Gripper, grasp, hold_force
+
+
+def test_grasp_report_matches_the_api(tmp_path, capsys):
+    out = tmp_path / "g"
+    code = main(["grasp", "--travel", "12", "--steps", "12", "--no-plot", "--out", str(out)])
+    assert code == 0
+    text = (out / "grasp.md").read_text()
+    assert "hold force [N]" in text and "| slip |" in text
+    rows = list(csv.DictReader(open(out / "grasp.csv")))
+    finger = fr.FinRay(elems_per_segment=4)
+    y = float(finger.nodes[finger.node(2), 1])
+    g = Gripper(finger, opening=0.024)
+    closed = grasp(g, Circle(0.010, y=y, friction=0.5, free=True), travel=0.012, steps=12)
+    assert len(rows) == len(closed)
+    assert float(rows[-1]["squeeze_N"]) == pytest.approx(closed.squeeze[-1], rel=1e-5)
+    assert float(rows[-1]["object_y_mm"]) == pytest.approx(1e3 * closed.pose[-1, 1], rel=1e-5)
+    h = hold_force(closed, max_force=10.0)
+    assert f"| 12 | {h.force:.5f} |" in text
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["grasp", "--at", "7", "--no-plot"], "junctions C1..C4"),
+    (["grasp", "--mu", "-0.1", "--no-plot"], "--mu must be >= 0"),
+])
+def test_grasp_bad_options_are_named(tmp_path, capsys, argv, message):
+    assert main(argv + ["--out", str(tmp_path / "x")]) == 1
+    assert message in capsys.readouterr().err
+
+
+def test_grasp_draws_its_figures(tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "f"
+    assert main(["grasp", "--travel", "8", "--steps", "4", "--out", str(out)]) == 0
+    assert (out / "grasp.png").stat().st_size > 10_000
