@@ -43,3 +43,11 @@ def test_grasp_draws_its_figures(tmp_path):
     out = tmp_path / "f"
     assert main(["grasp", "--travel", "8", "--steps", "4", "--out", str(out)]) == 0
     assert (out / "grasp.png").stat().st_size > 10_000
+
+
+def test_grasp_study_command_writes_its_tables(tmp_path):
+    out = tmp_path / "s"
+    assert main(["grasp", "--study", "--only", "connection", "--travel", "10", "--steps", "10", "--out", str(out)]) == 0
+    rows = list(csv.DictReader(open(out / "grasp_study.csv")))
+    assert len(rows) == 8 and {r["design"] for r in rows} == {"rigid", "simple"}
+    assert main(["grasp", "--study", "--only", "nonsense", "--out", str(out)]) == 1

@@ -166,3 +166,18 @@ def test_an_object_out_of_reach_gives_zero_squeeze():
     assert np.all(np.abs(out.jaw_force) <= 1e-12) and np.all(out.squeeze == 0.0)
     assert np.all(out.contact_length == 0.0)
     assert np.all(out.pose[:, 1] == Y_C2)
+
+
+def test_grasp_study_ranks_the_designs_as_their_stiffness_does():
+    from finray_rs.grasp_study import grasp_study, grasp_study_table
+
+    cases = grasp_study("crossbeams", radii=(0.010,), heights=(0.0288,), quiet=True)
+    assert [c.status for c in cases] == ["ok"] * 4
+    squeeze = [c.squeeze for c in cases]
+    # more ribs, a stiffer finger: a larger squeeze force at the same closing travel
+    assert all(b > a for a, b in zip(squeeze, squeeze[1:]))
+    for c in cases:
+        assert 0 < c.hold < 10 and c.hold_error < 0.01 * c.hold
+        assert 0 < c.drawn_in < 0.005
+    table = grasp_study_table(cases)
+    assert table.count("| ok |") == 4

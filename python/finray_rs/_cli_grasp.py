@@ -21,6 +21,7 @@ examples:
   finray grasp --radius 20 --at 3 --mu 0.3 --hold-at 10,20
   finray grasp --no-plot --out grasp_report
   finray grasp --animate                    also grasp.gif (the closing)
+  finray grasp --study --only crossbeams    the paper's design study on the grasp
 """
 
 
@@ -56,6 +57,11 @@ def add_grasp(sub) -> None:
     p.add_argument("--out", default="finray_grasp", metavar="DIR", help="report folder (default finray_grasp)")
     p.add_argument("--no-plot", action="store_true", help="tables and CSV only (no matplotlib needed)")
     p.add_argument("--animate", action="store_true", help="also write grasp.gif, the closing")
+    p.add_argument("--study", action="store_true",
+                   help="instead: the paper's four design studies on the grasp (R = 10 and 20 mm at the heights "
+                        "of C2 and C3, mu = 0.5): grasp_study.md and grasp_study.csv")
+    p.add_argument("--only", default=None, metavar="STUDY",
+                   help="with --study: one study (crossbeams, top-angle, inclination or connection)")
 
 
 def _progress(text: str) -> None:
@@ -73,6 +79,8 @@ def grasp_command(args: Namespace) -> int:
     from .errors import FinRayError
     from .grasp import Gripper, grasp, hold_force
 
+    if args.study:
+        return _study_command(args)
     hint = _plot_check(args.no_plot or False)
     if hint and not args.no_plot:
         return error(hint)
@@ -141,13 +149,51 @@ def grasp_command(args: Namespace) -> int:
             lines.append(f"| {tr:g} | — | — | {type(h).__name__}: {str(h)[:80]} | — |")
         else:
             lines.append(f"| {tr:g} | {h.force:.5f} | {h.error:.1e} | {h.limit} | {dt:.2f} |")
-    lines += ["", "The ± is the resolution of the hold-force search; the mesh error is not estimated here "
-              "(4 elements per segment: about 0.2 % on contact forces at 10 mm, docs/benchmarks/contact.md).", ""]
+    lines += ["", "The ± is the error of the hold-force search (its resolution and the change when the pull "
+              "steps are doubled); the mesh error is not estimated here (4 elements per segment: about 0.2 % "
+              "on contact forces at 10 mm, docs/benchmarks/contact.md).", ""]
     with open(os.path.join(args.out, "grasp.md"), "w") as fh:
         fh.write("\n".join(lines))
     print("\n".join(lines))
     if not args.no_plot:
         _figures(args, gripper, closed, holds)
+    print(f"report written to {args.out}/")
+    return 0
+
+
+def _study_command(args: Namespace) -> int:
+    """``finray grasp --study``: the design studies on the grasp, as tables."""
+    from ._cli_args import normalize_study_name
+    from ._cli_commands import error
+    from .grasp_study import grasp_study, grasp_study_table
+    from .study import paper_studies
+
+    only = None
+    if args.only is not None:
+        only = normalize_study_name(args.only)
+        if only not in paper_studies():
+            return error(f"--only {args.only!r}: the studies are {', '.join(paper_studies())}")
+    t0 = time.perf_counter()
+    cases = grasp_study(only, mu=args.mu, travel=1e-3 * args.travel, steps=args.steps,
+                        elems_per_segment=args.elems, quiet=not sys.stderr.isatty())
+    dt = time.perf_counter() - t0
+    os.makedirs(args.out, exist_ok=True)
+    table = grasp_study_table(cases)
+    text = (f"# The design studies on a grasp (μ = {args.mu:g}, {args.travel:g} mm of closing, "
+            f"{args.elems} elements per segment)\n\nEach design as a mirrored gripper on a free cylinder; "
+            f"contact sides 2R + 4 mm apart at zero travel. {len(cases)} cases in {dt:.1f} s.\n\n{table}\n")
+    with open(os.path.join(args.out, "grasp_study.md"), "w") as fh:
+        fh.write(text)
+    with open(os.path.join(args.out, "grasp_study.csv"), "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["study", "design", "radius_mm", "height_mm", "squeeze_N", "hold_N", "hold_error_N",
+                    "contact_length_mm", "wrap_deg", "peak_pressure_N_per_mm", "drawn_in_mm", "status"])
+        for c in cases:
+            w.writerow([c.study, c.label, f"{1e3 * c.radius:g}", f"{1e3 * c.height:g}", f"{c.squeeze:.6g}",
+                        f"{c.hold:.6g}", f"{c.hold_error:.3g}", f"{1e3 * c.contact_length:.6g}",
+                        f"{math.degrees(c.wrap_angle):.6g}", f"{1e-3 * c.peak_pressure:.6g}",
+                        f"{1e3 * c.drawn_in:.6g}", c.status])
+    print(text)
     print(f"report written to {args.out}/")
     return 0
 

@@ -26,7 +26,7 @@ finger, summed (≥ 0); pull forces act on the object.
     0.556
     >>> h = hold_force(closed, max_force=2.0)
     >>> round(h.force, 3)                         # N: the pull the grasp resists
-    0.493
+    0.495
 """
 
 from __future__ import annotations
@@ -211,11 +211,14 @@ def grasp(gripper: Gripper, obj: _Body, *, travel: float, steps: int = 20, **opt
 
 @dataclass
 class HoldForce:
-    """The largest pull a grasp resists: ``force`` [N] along ``direction``, known to lie in
-    ``bracket`` (the last pull with an equilibrium and the first without, to the search's
-    resolution; ``error`` is half its width); ``limit``: "slip" (every contact point slides
-    at the last state, |λt| = μλn) or "max_force" (the grasp held the largest pull tried);
-    ``solution``: the pull path (travel = pull force [N])."""
+    """The largest pull a grasp resists: ``force`` [N] along ``direction``; ``error`` [N] its
+    estimated error: the larger of the search's resolution (the last pull with an equilibrium
+    and the first without, ``bracket``) and the step error of the friction path (the change
+    of the hold force when the pull steps are doubled: Coulomb's slip is integrated step by
+    step, so the history of partial slip converges to first order in the step).
+    ``limit``: "slip" (every contact point slides at the last state, |λt| = μλn) or
+    "max_force" (the grasp held the largest pull tried); ``solution``: the pull path of the
+    finest pass (travel = pull force [N])."""
 
     force: float
     bracket: tuple[float, float]
@@ -228,20 +231,42 @@ class HoldForce:
         return f"HoldForce({self.force:.6g} ± {self.error:.2g} N, limit={self.limit!r})"
 
 
+def _pull(closed: GraspSolution, pulled: _Body, max_force: float, steps: int, rtol: float, options: dict):
+    """One pull path from the last closing state: (last pull with equilibrium, first
+    without, path, limit)."""
+    step = max_force / steps
+    try:
+        path = solve_contact(closed.gripper.model, [pulled], surface=closed.gripper.surface, travel=max_force,
+                             steps=steps, start=closed.solution, min_step=rtol, **options)
+    except ConvergenceError as e:
+        path = e.solution
+        if path is None or len(path) == 0:
+            raise
+        last = path.points(len(path) - 1)
+        mu = closed.obj.friction
+        if not all(abs(p.tangential_force) >= mu * p.force * (1 - 1e-3) - 1e-12 for p in last):
+            raise
+        lo = float(path.travel[-1])
+        return lo, lo + rtol * step, path, "slip"
+    return max_force, np.inf, path, "max_force"
+
+
 def hold_force(closed: GraspSolution, *, direction: Sequence[float] = (0.0, 1.0), max_force: float = 10.0,
-               steps: int = 40, rtol: float = 1e-4, **options: Any) -> HoldForce:
+               steps: int = 40, rel_step: float = 0.01, rtol: float = 1e-3, **options: Any) -> HoldForce:
     """Hold the jaws at the last state of ``closed`` and pull the object along
     ``direction`` (unit vector, default +y: out of the grasp toward the fingertips) with a
-    force growing from 0 to ``max_force`` [N] until no equilibrium exists.
+    growing force until no equilibrium exists.
 
-    The pull path takes ``steps`` equal steps, cut in halves where no equilibrium is found,
-    down to ``rtol × max_force / steps``: the hold force is known to that resolution.
-    ``options`` go to :func:`finray_rs.contact.solve_contact`.
+    A coarse pass (``steps`` equal steps up to ``max_force`` [N], cut in halves where no
+    equilibrium is found) brackets the hold force F; two fine passes from the same closed
+    state then take steps of ``rel_step`` × F and twice that, up to 1.2 F: the fine one is the
+    answer, their difference its step error. Each pass resolves its limit to ``rtol`` of its
+    step. ``options`` go to :func:`finray_rs.contact.solve_contact`.
 
     Raises:
         ModelError: the object is not free, or ``direction``/``max_force`` are invalid.
-        ConvergenceError: the pull path stopped while some contact point still sticks
-            (not a slip of the whole grasp): its ``solution`` holds the path.
+        ConvergenceError: a pull path stopped while some contact point still sticks (not a
+            slip of the whole grasp): its ``solution`` holds the path.
     """
     obj = closed.obj
     if not obj.free:
@@ -253,26 +278,23 @@ def hold_force(closed: GraspSolution, *, direction: Sequence[float] = (0.0, 1.0)
     max_force = float(max_force)
     if not (np.isfinite(max_force) and max_force > 0):
         raise ModelError(f"max_force must be finite and > 0, got {max_force}")
-    sol0 = closed.solution
-    if len(sol0) == 0:
+    if not (0 < rel_step <= 0.25):
+        raise ModelError(f"rel_step must be in (0, 0.25], got {rel_step}")
+    if len(closed.solution) == 0:
         raise ModelError("the grasp has no converged state to pull from")
-    x, y, a = (float(v) for v in sol0.poses[-1, 0])
+    x, y, a = (float(v) for v in closed.solution.poses[-1, 0])
     pulled = obj.moved(x=x, y=y, angle=a, load=obj.load, load_rate=(d[0], d[1], 0.0))
-    step = max_force / steps
     options.setdefault("max_jump", np.inf)
-    try:
-        path = solve_contact(closed.gripper.model, [pulled], surface=closed.gripper.surface, travel=max_force,
-                             steps=steps, start=sol0, min_step=rtol, **options)
-    except ConvergenceError as e:
-        path = e.solution
-        if path is None or len(path) == 0:
-            raise
-        last = path.points(len(path) - 1)
-        mu = obj.friction
-        slides = all(abs(p.tangential_force) >= mu * p.force * (1 - 1e-3) - 1e-12 for p in last)
-        if not slides:
-            raise
-        lo = float(path.travel[-1])
-        hi = lo + rtol * step
-        return HoldForce(lo, (lo, hi), 0.5 * (hi - lo), "slip", d, path)
-    return HoldForce(max_force, (max_force, np.inf), np.inf, "max_force", d, path)
+    lo, hi, path, limit = _pull(closed, pulled, max_force, steps, rtol, options)
+    if limit == "max_force" or lo == 0.0:
+        return HoldForce(lo, (lo, hi), 0.5 * (hi - lo), limit, d, path)
+    top = 1.2 * hi
+    n_fine = int(np.ceil(1.2 / rel_step))
+    lo_f, hi_f, path_f, limit_f = _pull(closed, pulled, top, n_fine, rtol, options)
+    lo_h, _, _, limit_h = _pull(closed, pulled, top, max(1, n_fine // 2), rtol, options)
+    if "max_force" in (limit_f, limit_h):
+        raise ConvergenceError(
+            f"the hold force search is inconsistent: a coarse pass slipped at {lo:.6g} N but a fine pass "
+            f"held {top:.6g} N")
+    error = max(0.5 * (hi_f - lo_f), abs(lo_f - lo_h))
+    return HoldForce(lo_f, (lo_f, hi_f), error, limit_f, d, path_f)

@@ -852,17 +852,21 @@ impl<'m> ContactProblem<'m> {
             // Coulomb's law on an iterate that is converged with its friction states: a
             // sticking point whose force exceeds μλₙ slides (against its force), a sliding
             // point whose slip turned against its force sticks
-            let mut violations: Vec<(usize, Status)> = Vec::new();
+            // (candidate, new state, size of the violation relative to its tolerance)
+            let mut violations: Vec<(usize, Status, f64)> = Vec::new();
             for &(i, st) in &active {
                 let c = &cands[i];
                 let [ln, lt] = lam.get(c.body, c.site);
                 let mu = self.bodies[c.body].body.friction;
                 let s = c.slip.map_or(0.0, |s| s.v);
+                let bound = mu * ln.max(0.0) + force_tol;
                 match st {
-                    Status::Stick if lt.abs() > mu * ln.max(0.0) + force_tol => {
-                        violations.push((i, Status::Slip(lt.signum())));
+                    Status::Stick if lt.abs() > bound => {
+                        violations.push((i, Status::Slip(lt.signum()), lt.abs() / bound));
                     }
-                    Status::Slip(sig) if sig * s > gap_tol => violations.push((i, Status::Stick)),
+                    Status::Slip(sig) if sig * s > gap_tol => {
+                        violations.push((i, Status::Stick, sig * s / gap_tol));
+                    }
                     _ => {}
                 }
             }
@@ -877,10 +881,15 @@ impl<'m> ContactProblem<'m> {
                 if friction_rounds > MAX_FRICTION_ROUNDS {
                     return Err(StepFailure::Cycling);
                 }
-                for &(i, st) in &violations {
-                    let c = &cands[i];
-                    lam.set_status(c.body, c.site, st);
-                }
+                // one point per round, the worst: a switch changes the others' forces, and
+                // releasing several stuck points at once can leave a free body with no
+                // tangential hold at all (a singular system) where one release suffices
+                let &(i, st, _) = violations
+                    .iter()
+                    .max_by(|a, b| a.2.total_cmp(&b.2))
+                    .expect("violations is not empty");
+                let c = &cands[i];
+                lam.set_status(c.body, c.site, st);
                 prev = None;
                 continue;
             }
@@ -1240,9 +1249,13 @@ fn smoothed_solve_general(a: &DMatrix<f64>, rhs: &DVector<f64>) -> DVector<f64> 
     let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
     let smax = svd.singular_values.iter().fold(0.0f64, |x, v| x.max(*v));
     let eps = 1e-10 * smax;
+    // directions without stiffness (a free body held only by sliding points turns freely)
+    // get no update: their right-hand side is round-off, and the smoothed inverse would
+    // amplify it up to 1/(2ε)
+    let cut = 1e-12 * smax;
     let mut z = u.transpose() * &b;
     for (zi, &sv) in z.iter_mut().zip(svd.singular_values.iter()) {
-        *zi *= if sv == 0.0 {
+        *zi *= if sv <= cut {
             0.0
         } else {
             sv / (sv * sv + eps * eps)

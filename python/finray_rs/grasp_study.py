@@ -1,0 +1,111 @@
+"""The paper's four design studies repeated on a grasp (docs/grasp.md).
+
+Each design of :func:`finray_rs.study.paper_studies` (crossbeams, top angle, inclination,
+connection) is made into a mirrored gripper that closes by ``travel`` on a free cylinder of
+radius R (10 and 20 mm) centred at one of two heights (those of C2 and C3 of the default finger,
+28.8 and 43.2 mm, the same for every design so the designs meet the same object), with
+friction μ = 0.5. Per case: the squeeze force at the final travel, the hold force (largest
+pull along +y before the object slips), the contact length and wrap angle on one finger, the
+peak line pressure, and how far the object was drawn toward the base.
+
+A case that cannot be completed says why (``status``: the named error, e.g. the fingers
+touching each other) instead of reporting a number from a wrong state.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+from .study import Progress, paper_studies
+
+__all__ = ["GraspCase", "grasp_case", "grasp_study", "grasp_study_table", "HEIGHTS", "RADII"]
+
+#: Object heights [m]: C2 and C3 of the default finger.
+HEIGHTS = (0.0288, 0.0432)
+#: Cylinder radii [m].
+RADII = (0.010, 0.020)
+
+
+@dataclass
+class GraspCase:
+    """One design on one object: lengths in m, forces in N, angles in rad, pressure N/m."""
+
+    study: str
+    label: str
+    radius: float
+    height: float
+    status: str
+    squeeze: float = math.nan
+    hold: float = math.nan
+    hold_error: float = math.nan
+    contact_length: float = math.nan
+    wrap_angle: float = math.nan
+    peak_pressure: float = math.nan
+    drawn_in: float = math.nan
+    seconds: float = 0.0
+
+
+def grasp_case(study: str, label: str, params: dict, radius: float, height: float, *, travel: float = 0.020,
+               steps: int = 20, mu: float = 0.5, elems_per_segment: int = 4, max_pull: float = 10.0) -> GraspCase:
+    """Close a mirrored gripper of ``FinRay(**params)`` on the cylinder and measure it."""
+    from . import FinRay
+    from .contact import Circle
+    from .errors import FinRayError
+    from .grasp import Gripper, grasp, hold_force
+
+    t0 = time.perf_counter()
+    case = GraspCase(study, label, radius, height, "ok")
+    try:
+        g = Gripper(FinRay(elems_per_segment=elems_per_segment, **params), opening=2 * radius + 0.004)
+        closed = grasp(g, Circle(radius, y=height, friction=mu, free=True), travel=travel, steps=steps)
+        h = hold_force(closed, max_force=max_pull, rel_step=0.02)
+    except FinRayError as e:
+        case.status = f"{type(e).__name__}: {str(e)[:120]}"
+        case.seconds = time.perf_counter() - t0
+        return case
+    case.squeeze = float(closed.squeeze[-1])
+    case.hold, case.hold_error = h.force, h.error
+    case.contact_length = float(closed.contact_length[-1, 0])
+    case.wrap_angle = float(closed.wrap_angle[-1, 0])
+    case.peak_pressure = float(closed.peak_pressure[-1])
+    case.drawn_in = float(height - closed.pose[-1, 1])
+    case.seconds = time.perf_counter() - t0
+    return case
+
+
+def grasp_study(only: str | None = None, *, radii: Sequence[float] = RADII, heights: Sequence[float] = HEIGHTS,
+                quiet: bool = False, **options) -> list[GraspCase]:
+    """Every design of the paper's studies (or of ``only``) on every cylinder and height."""
+    studies = paper_studies()
+    if only is not None:
+        studies = {only: studies[only]}
+    items = [(s, lab, p, r, y) for s, designs in studies.items() for lab, p in designs for r in radii for y in heights]
+    progress = Progress(len(items)) if not quiet else None
+    out = []
+    for i, (s, lab, p, r, y) in enumerate(items):
+        out.append(grasp_case(s, lab, p, r, y, **options))
+        if progress is not None:
+            progress(i + 1)
+    return out
+
+
+def grasp_study_table(cases: Sequence[GraspCase]) -> str:
+    """The cases as a Markdown table (mm, N, deg, N/mm)."""
+    lines = [
+        "| study | design | R [mm] | y [mm] | squeeze [N] | hold force μ = 0.5 [N] | contact [mm] | wrap [deg] | "
+        "peak pressure [N/mm] | drawn in [mm] | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in cases:
+        if c.status != "ok":
+            lines.append(f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | — | — | — | — | — | — | "
+                         f"{c.status} |")
+            continue
+        lines.append(
+            f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | {c.squeeze:.4f} | "
+            f"{c.hold:.4f} ± {c.hold_error:.0e} | {1e3 * c.contact_length:.2f} | {math.degrees(c.wrap_angle):.1f} | "
+            f"{1e-3 * c.peak_pressure:.3f} | {1e3 * c.drawn_in:.2f} | ok |")
+    return "\n".join(lines)
