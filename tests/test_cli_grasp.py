@@ -13,7 +13,7 @@ from finray_rs.grasp import Gripper, grasp, hold_force
 
 def test_grasp_report_matches_the_api(tmp_path, capsys):
     out = tmp_path / "g"
-    code = main(["grasp", "--travel", "12", "--steps", "12", "--no-plot", "--out", str(out)])
+    code = main(["grasp", "--travel", "12", "--steps", "12", "--elems", "4", "--no-plot", "--out", str(out)])
     assert code == 0
     text = (out / "grasp.md").read_text()
     assert "hold force [N]" in text and "| slip |" in text
@@ -41,13 +41,14 @@ def test_grasp_bad_options_are_named(tmp_path, capsys, argv, message):
 def test_grasp_draws_its_figures(tmp_path):
     pytest.importorskip("matplotlib")
     out = tmp_path / "f"
-    assert main(["grasp", "--travel", "8", "--steps", "4", "--out", str(out)]) == 0
+    assert main(["grasp", "--travel", "8", "--steps", "4", "--elems", "2", "--out", str(out)]) == 0
     assert (out / "grasp.png").stat().st_size > 10_000
 
 
 def test_grasp_study_command_writes_its_tables(tmp_path):
     out = tmp_path / "s"
-    assert main(["grasp", "--study", "--only", "connection", "--travel", "10", "--steps", "10", "--out", str(out)]) == 0
+    assert main(["grasp", "--study", "--only", "connection", "--travel", "10", "--steps", "10", "--elems", "4",
+                 "--out", str(out)]) == 0
     rows = list(csv.DictReader(open(out / "grasp_study.csv")))
     assert len(rows) == 8 and {r["design"] for r in rows} == {"rigid", "simple"}
     assert main(["grasp", "--study", "--only", "nonsense", "--out", str(out)]) == 1

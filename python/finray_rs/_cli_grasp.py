@@ -52,8 +52,9 @@ def add_grasp(sub) -> None:
                    help="largest pull tried by the hold-force search [N] (default 10)")
     p.add_argument("--crossbeams", "-k", type=bounded_int(1, MAX_CROSSBEAMS), default=4, metavar="K",
                    help="crossbeams of both fingers (default 4)")
-    p.add_argument("--elems", type=bounded_int(1, MAX_ELEMS), default=4, metavar="N",
-                   help="elements per segment (default 4)")
+    p.add_argument("--elems", type=bounded_int(2, MAX_ELEMS), default=8, metavar="N",
+                   help="elements per segment (default 8; the mesh error is estimated from a second "
+                        "grasp at half as many, Richardson for second-order elements)")
     p.add_argument("--out", default="finray_grasp", metavar="DIR", help="report folder (default finray_grasp)")
     p.add_argument("--no-plot", action="store_true", help="tables and CSV only (no matplotlib needed)")
     p.add_argument("--animate", action="store_true", help="also write grasp.gif, the closing")
@@ -114,6 +115,28 @@ def grasp_command(args: Namespace) -> int:
             holds.append((tr, h, time.perf_counter() - t0))
         except FinRayError as e:
             holds.append((tr, e, 0.0))
+    # the mesh error of the final squeeze and hold force: the same grasp on a mesh of half
+    # as many elements per segment, Richardson for second order: e ≈ |F_h − F_2h| / 3
+    _progress("mesh error estimate")
+    mesh_err = {"squeeze": math.nan, "hold": math.nan, "path": math.nan}
+    try:
+        coarse_f = FinRay(n_crossbeams=args.crossbeams, elems_per_segment=args.elems // 2)
+        coarse = grasp(Gripper(coarse_f, opening=opening), cyl, travel=1e-3 * args.travel, steps=args.steps)
+        mesh_err["squeeze"] = abs(closed.squeeze[-1] - coarse.squeeze[-1]) / 3
+        final = [h for tr, h, _ in holds if abs(tr - args.travel) < 1e-9 and not isinstance(h, Exception)]
+        if final:
+            mesh_err["hold"] = abs(final[0].force - hold_force(coarse, max_force=args.max_pull).force) / 3
+            # the closing path: the same grasp in twice as many steps (friction is history-
+            # dependent, and contact points that migrate along the skin while they stick make
+            # the closing state depend on the steps)
+            _progress("closing-path error estimate")
+            spread = 0.0
+            for n in sorted({(3 * args.steps) // 2, 2 * args.steps}):
+                other = grasp(gripper, cyl, travel=1e-3 * args.travel, steps=n)
+                spread = max(spread, abs(final[0].force - hold_force(other, max_force=args.max_pull).force))
+            mesh_err["path"] = spread
+    except FinRayError:
+        pass
     if sys.stderr.isatty():
         print(file=sys.stderr)
     os.makedirs(args.out, exist_ok=True)
@@ -142,6 +165,8 @@ def grasp_command(args: Namespace) -> int:
     for k in list(range(0, len(closed), stride)) + ([len(closed) - 1] if (len(closed) - 1) % stride else []):
         lines.append(f"| {1e3 * closed.travel[k]:.3f} | {closed.squeeze[k]:.4f} | {closed.jaw_force[k]:.4f} | "
                      f"{1e3 * closed.pose[k, 1]:.3f} | {1e3 * closed.contact_length[k, 0]:.2f} | {closed.sliding[k]} |")
+    lines += ["", f"Squeeze at {args.travel:g} mm: {closed.squeeze[-1]:.4f} ± {mesh_err['squeeze']:.1e} N "
+              f"(mesh error estimate: Richardson from {args.elems // 2} and {args.elems} elements per segment)."]
     lines += ["", "## Hold force (pull along +y, jaws held)", "",
               "| travel [mm] | hold force [N] | ± (search resolution) [N] | limit | time [s] |", "|---|---|---|---|---|"]
     for tr, h, dt in holds:
@@ -150,8 +175,11 @@ def grasp_command(args: Namespace) -> int:
         else:
             lines.append(f"| {tr:g} | {h.force:.5f} | {h.error:.1e} | {h.limit} | {dt:.2f} |")
     lines += ["", "The ± is the error of the hold-force search (its resolution and the change when the pull "
-              "steps are doubled); the mesh error is not estimated here (4 elements per segment: about 0.2 % "
-              "on contact forces at 10 mm, docs/benchmarks/contact.md).", ""]
+              f"steps are doubled). Mesh error of the hold force at {args.travel:g} mm: "
+              f"± {mesh_err['hold']:.1e} N (Richardson from {args.elems // 2} and {args.elems} elements per "
+              f"segment); of the closing path: ± {mesh_err['path']:.1e} N (the largest change with "
+              f"{(3 * args.steps) // 2} or {2 * args.steps} closing steps instead of {args.steps}: friction keeps the history of the contact points, which "
+              "migrate along the skin while they stick).", ""]
     with open(os.path.join(args.out, "grasp.md"), "w") as fh:
         fh.write("\n".join(lines))
     print("\n".join(lines))
