@@ -449,7 +449,7 @@ def solve_contact(
         skin_tol: largest overlap [m] allowed between contact points, where the element's
             cubic skin may dip into a curved body (a discretization error, reported per state
             in ``penetrations``); a deeper dip gets a contact point of its own. Default: 1e-3
-            of the skin's thickness.
+            of the skin's thickness (a grasp uses 1e-5: see docs/grasp.md).
         min_step: smallest sub-step, as a fraction of one step.
         max_states: bound on the stored states.
         max_jump: largest node displacement per unit travel in one step; a step that moves

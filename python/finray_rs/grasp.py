@@ -26,7 +26,7 @@ finger, summed (≥ 0); pull forces act on the object.
     0.556
     >>> h = hold_force(closed, max_force=2.0)
     >>> round(h.force, 3)                         # N: the pull the grasp resists
-    0.495
+    0.478
 """
 
 from __future__ import annotations
@@ -102,6 +102,12 @@ class Gripper:
         )
         self.opening = opening
         self.fingers = (finger, other)
+        # Skin points closer to the gap's minimum than the contact default (1e-3 of the skin
+        # thickness): a sticking point that the settle iteration moves along the skin sticks
+        # as another material point, and at 1e-3 the hold force depended on the closing steps
+        # by ±2.5 %; at 1e-5 by 0.3 % (docs/grasp.md). (A sliding press fails at 1e-5: the
+        # settle iteration cannot follow the point that tightly; the contact default stays.)
+        self.skin_tol = 1e-5 * 2.0 * float(np.min(self.surface.offset))
         fixed = self.model.description()["supports"]
         base = np.flatnonzero(fixed.any(axis=1))
         self._base_right = base[base < self.n_right]
@@ -204,6 +210,7 @@ def grasp(gripper: Gripper, obj: _Body, *, travel: float, steps: int = 20, **opt
     """
     if not isinstance(gripper, Gripper):
         raise ModelError(f"grasp needs a Gripper, got {type(gripper).__name__}")
+    options.setdefault("skin_tol", gripper.skin_tol)
     sol = solve_contact(gripper.model, [obj], surface=gripper.surface, travel=travel, steps=steps,
                         base_motion=gripper.base_motion(), **options)
     return _metrics(gripper, obj, sol)
@@ -285,6 +292,7 @@ def hold_force(closed: GraspSolution, *, direction: Sequence[float] = (0.0, 1.0)
     x, y, a = (float(v) for v in closed.solution.poses[-1, 0])
     pulled = obj.moved(x=x, y=y, angle=a, load=obj.load, load_rate=(d[0], d[1], 0.0))
     options.setdefault("max_jump", np.inf)
+    options.setdefault("skin_tol", closed.gripper.skin_tol)
     lo, hi, path, limit = _pull(closed, pulled, max_force, steps, rtol, options)
     if limit == "max_force" or lo == 0.0:
         return HoldForce(lo, (lo, hi), 0.5 * (hi - lo), limit, d, path)
