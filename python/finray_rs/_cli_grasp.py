@@ -12,6 +12,7 @@ import os
 import sys
 import time
 from argparse import Namespace
+from typing import Any
 
 __all__ = ["add_grasp", "grasp_command"]
 
@@ -101,7 +102,7 @@ def grasp_command(args: Namespace) -> int:
         t_close = time.perf_counter() - t0
     except FinRayError as e:
         return error(f"the grasp did not close: {e}")
-    holds = []
+    holds: list[tuple[float, Any, float]] = []
     travels = [args.travel] if args.hold_at is None else list(args.hold_at)
     for i, tr in enumerate(travels):
         _progress(f"hold force {i + 1}/{len(travels)} at {tr:g} mm")

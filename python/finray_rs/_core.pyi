@@ -196,15 +196,18 @@ def profile_iteration(
 
 def solve_contact(
     model: Model, elements: list[int], sides: NDArray[np.float64], offsets: NDArray[np.float64],
-    bodies: list[tuple[str, list[float], NDArray[np.float64], list[float], list[float], float]],
+    bodies: list[tuple[str, list[float], NDArray[np.float64], list[float], list[float], float,
+                       tuple[list[float], list[float]] | None]],
     travel: float, steps: int, tol: float, tol_disp: float, max_iter: int, tol_gap: float,
     skin_tol: float, min_step: float, max_states: int,
     thickness: NDArray[np.float64] | None = None, base: float | None = None,
-    max_jump: float = 20.0,
+    max_jump: float = 20.0, prescribed: list[tuple[int, float]] = ...,
+    start: NDArray[np.float64] | None = None, start_nodes: NDArray[np.float64] | None = None,
+    start_points: NDArray[np.float64] | None = None,
 ) -> tuple[dict[str, Any], tuple[str, str] | None]:
-    """Frictionless contact solve (rust/src/contact): the path dict and, for a failed solve,
-    (kind, message) with kind "contact", "self-contact", "convergence", "input" or
-    "options"; see finray_rs.contact.solve_contact."""
+    """Contact solve with friction, free bodies and moving supports (rust/src/contact): the
+    path dict and, for a failed solve, (kind, message) with kind "contact", "self-contact",
+    "convergence", "input" or "options"; see finray_rs.contact.solve_contact."""
 
 def self_contact(
     model: Model, states: NDArray[np.float64], thickness: NDArray[np.float64],
