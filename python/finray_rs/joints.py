@@ -28,7 +28,12 @@ from .finray import FinRay
 from .model import Model
 from .solution import Solution
 
-__all__ = ["JointFinRay", "MIN_ZONE"]
+__all__ = ["JointFinRay", "MIN_ZONE", "MODELS", "build_finger"]
+
+#: The beam models a command can use: "joint" (:class:`JointFinRay`, the validated model,
+#: the default of every command) and "paper" (:class:`finray_rs.FinRay`, the paper's plain
+#: model: point joints, Euler–Bernoulli).
+MODELS = ("joint", "paper")
 
 #: Rigid zones shorter than this fraction of their segment are dropped (a point joint).
 MIN_ZONE = 1e-6
@@ -56,6 +61,10 @@ class JointFinRay:
             is the plain :class:`FinRay`.
         elems_per_segment: flexible beam elements per segment (between the rigid zones);
             the mesh is capped at 1e7 elements like :class:`FinRay` (:class:`ModelError`).
+        segment_elems: optional per-segment counts of flexible elements overriding
+            ``elems_per_segment``: 3k + 2 ints >= 1 in :class:`FinRay`'s segment order
+            (contact segments C0-C1 .. Ck-T, back segments B0-B1 .. Bk-T, ribs 1..k); see
+            :mod:`finray_rs.adaptive`.
         rigid_factor: stiffness multiplier of a rigid zone element.
         **finray: FinRay parameters (height, width | top_angle, n_crossbeams, inclination,
             connection, E, b, h), scalars or member dicts as for FinRay.
@@ -75,9 +84,13 @@ class JointFinRay:
         timoshenko: bool = True,
         shear_factor: float = 5.0 / 6.0,
         elems_per_segment: int = 8,
+        segment_elems=None,
         rigid_factor: float = 1e3,
         **finray,
     ):
+        for key in ("elems_per_segment", "segment_elems"):
+            if key in finray:  # pragma: no cover - the signature takes them
+                raise ModelError(f"{key} is given twice")
         rigid_zones = number("rigid_zones", rigid_zones, nonnegative=True, error=ModelError)
         tip_zone = rigid_zones if tip_zone is None else number("tip_zone", tip_zone, nonnegative=True, error=ModelError)
         if not isinstance(modulus, str) or modulus not in ("plane_stress", "plane_strain"):
@@ -91,9 +104,21 @@ class JointFinRay:
         elems_per_segment = integer("elems_per_segment", elems_per_segment, maximum=MAX_MESH_ELEMENTS, error=ModelError)
         f = FinRay(**finray, elems_per_segment=1)
         n_segments = 3 * f.n_crossbeams + 2
-        if n_segments * (elems_per_segment + 2) > MAX_MESH_ELEMENTS:
+        if segment_elems is not None:
+            try:
+                seg = list(segment_elems)
+            except TypeError:
+                raise ModelError(f"segment_elems must be a sequence of ints >= 1, got {segment_elems!r}") from None
+            if len(seg) != n_segments:
+                raise ModelError(f"segment_elems has {len(seg)} entries, expected 3k + 2 = {n_segments}")
+            counts = [integer(f"segment_elems[{j}]", c, maximum=MAX_MESH_ELEMENTS, error=ModelError)
+                      for j, c in enumerate(seg)]
+        else:
+            counts = [elems_per_segment] * n_segments
+        if sum(c + 2 for c in counts) > MAX_MESH_ELEMENTS:
             raise ModelError(
-                f"elems_per_segment = {elems_per_segment} with n_crossbeams = {f.n_crossbeams} gives "
+                f"{'segment_elems' if segment_elems is not None else f'elems_per_segment = {elems_per_segment}'} "
+                f"with n_crossbeams = {f.n_crossbeams} gives "
                 f"more than {MAX_MESH_ELEMENTS} elements (as FinRay, the mesh size is capped)"
             )
         self.finger = f
@@ -148,7 +173,7 @@ class JointFinRay:
             if za + zb >= 0.9 * L:
                 raise ModelError(f"rigid zones ({za:.3g} + {zb:.3g} m) leave no flexible part of a {L:.3g} m segment")
             ts = [0.0] + ([za / L] if za > 0 else [])
-            ts += list(np.linspace(za / L, 1 - zb / L, elems_per_segment + 1)[1:-1])
+            ts += list(np.linspace(za / L, 1 - zb / L, counts[s] + 1)[1:-1])
             ts += ([1 - zb / L] if zb > 0 else []) + [1.0]
             ids = [int(a)]
             for t in ts[1:-1]:
@@ -167,6 +192,12 @@ class JointFinRay:
                 releases.append((bool(rel_src[e, 0]) and j == 0, bool(rel_src[e, 1]) and j == n_el - 1))
         self.nodes = np.array(nodes)
         self.elements = np.array(elements, dtype=np.int64)
+        self.height, self.width, self.top_angle = f.height, f.width, f.top_angle
+        self.inclination, self.connection, self.tip = f.inclination, f.connection, f.tip
+        self.elems_per_segment = int(elems_per_segment)
+        self.segment_elems = None if segment_elems is None else tuple(counts)
+        self.options = {"rigid_zones": rigid_zones, "tip_zone": tip_zone, "modulus": modulus, "nu": nu,
+                        "timoshenko": timoshenko, "shear_factor": shear_factor, "rigid_factor": rigid_factor}
         self.contact_junctions = np.asarray(cj)
         self.back_junctions = np.asarray(bj)
         self.n_crossbeams = k
@@ -197,3 +228,52 @@ class JointFinRay:
     def solve(self, node: int, force, **options) -> Solution:
         """Equilibrium under ``force`` [N] at contact junction ``node`` (see Model.solve)."""
         return self.model.solve(self.point_load(node, force), **options)
+
+    def solve_many(self, cases, **options) -> list:
+        """Solve many ``(node, force)`` cases (force [N] at contact junction Ci) in parallel;
+        each result equals ``self.solve(node, force)`` bit for bit. Options as
+        :func:`finray_rs.batch.solve_load_cases`. Returns [Solution]."""
+        from .batch import solve_load_cases
+
+        return solve_load_cases(self.model, [self.point_load(i, f) for i, f in cases], **options)
+
+    def max_allowable_force(self, i: int, **options):
+        """Maximum allowable force [N] at contact junction Ci: the first critical point (or
+        self-contact) on the path of a dead load (F, 0) there, by arc-length path following.
+        Options and result as :meth:`finray_rs.FinRay.max_allowable_force`."""
+        from .stability import max_allowable_force
+
+        return max_allowable_force(self, i, **options)
+
+    def plot(self, solution=None, **options):
+        """Draw the finger (and a solution's deformed state): :func:`finray_rs.plot_frame.plot`."""
+        from .plot_frame import plot
+
+        return plot(self, solution, **options)
+
+    def __repr__(self) -> str:
+        o = self.options
+        mesh = (f"segment_elems={list(self.segment_elems)}" if self.segment_elems
+                else f"elems_per_segment={self.elems_per_segment}")
+        return (
+            f"JointFinRay(height={self.height}, width={self.width:.6g}, n_crossbeams={self.n_crossbeams}, "
+            f"inclination={np.degrees(self.inclination):.3g} deg, connection={self.connection!r}, "
+            f"rigid_zones={o['rigid_zones']:g}, timoshenko={o['timoshenko']}, modulus={o['modulus']!r}, {mesh})"
+        )
+
+
+def build_finger(model: str, params: dict, *, elems_per_segment: int | None = None, segment_elems=None):
+    """The finger of ``params`` (FinRay keyword arguments, radians, no mesh keywords) in the
+    beam model ``model`` ("joint": :class:`JointFinRay` with its defaults; "paper":
+    :class:`finray_rs.FinRay`), meshed with ``elems_per_segment`` or ``segment_elems``.
+    Raises :class:`ModelError` for an unknown model."""
+    if not isinstance(model, str) or model not in MODELS:
+        raise ModelError(f"model must be one of {', '.join(map(repr, MODELS))}, got {model!r}")
+    mesh: dict = {}
+    if segment_elems is not None:
+        mesh["segment_elems"] = list(segment_elems)
+    if elems_per_segment is not None:
+        mesh["elems_per_segment"] = int(elems_per_segment)
+    if model == "paper":
+        return FinRay(**params, **mesh)
+    return JointFinRay(**params, **mesh)

@@ -20,10 +20,11 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from .accuracy import DISPLACEMENT_TARGET, FORCE_TARGET, converge
 from .errors import ConvergenceError, MechanismError
-from .finray import FinRay
+from .joints import build_finger
 
-__all__ = ["PAPER_FORCES", "paper_studies", "evaluate_design", "sweep", "Progress"]
+__all__ = ["PAPER_FORCES", "paper_studies", "evaluate_design", "evaluate_design_accurate", "sweep", "Progress"]
 
 #: Forces of the paper's tables [N].
 PAPER_FORCES = (0.2, 0.4, 0.6, 0.8)
@@ -46,13 +47,16 @@ def evaluate_design(
     solve_options: dict | None = None,
     shape_node: int = 2,
     allowable: bool = True,
+    model: str = "paper",
 ) -> dict:
     """Load a finger at every contact junction i = 1..k with each force (dead, +x).
 
     Args:
         params: FinRay keyword arguments (radians), without ``elems_per_segment``.
         forces: forces [N].
-        elems_per_segment: mesh.
+        elems_per_segment: mesh (a fixed mesh, no error estimate: see
+            :func:`evaluate_design_accurate`).
+        model: "paper" (:class:`FinRay`) or "joint" (:class:`JointFinRay`).
         solve_options: passed to ``Model.solve``.
         shape_node: the junction whose loaded shapes are kept for figures.
 
@@ -72,9 +76,11 @@ def evaluate_design(
         |d| [m]) along the arc-length path of that search, up to the critical point.
     """
     opts = dict(solve_options or {})
-    finger = FinRay(**params, elems_per_segment=elems_per_segment)
+    finger = build_finger(model, params, elems_per_segment=elems_per_segment)
     k = finger.n_crossbeams
     out = {
+        "model": model,
+        "elems_per_segment": int(elems_per_segment),
         "params": dict(params),
         "n_crossbeams": k,
         "forces": [float(f) for f in forces],
@@ -133,6 +139,117 @@ def evaluate_design(
     return out
 
 
+def _flat_values(res: dict) -> dict:
+    """{key: value or (value, label)} of every reported number of an evaluate_design result:
+    ("d", i, f) |d| [m], ("u"|"w", i, f) [m], ("k", i) stiffness [N/m], ("F", i) (allowable
+    force [N] or inf, kind), ("Fmin",) (the finger's allowable force, "node:kind")."""
+    vals: dict = {}
+    for i, row in res["displacement"].items():
+        for f, d in enumerate(row):
+            vals[("d", i, f)] = d
+            uw = res["uw"][i][f]
+            vals[("u", i, f)] = None if uw is None else uw[0]
+            vals[("w", i, f)] = None if uw is None else uw[1]
+        vals[("k", i)] = res["stiffness"][i]
+    if "allowable" in res:
+        for i, a in res["allowable"].items():
+            vals[("F", i)] = (math.inf if a["force"] is None else a["force"], a["kind"])
+        d = res["design_allowable"]
+        kind = None if d is None else res["allowable"][d["node"]]["kind"]
+        vals[("Fmin",)] = (math.inf, None) if d is None else (d["force"], f"{d['node']}:{kind}")
+    return vals
+
+
+def _tolerance(targets):
+    t_d, t_f = targets
+
+    def tol(key, vals):
+        kind = key[0]
+        if kind in ("d", "k"):
+            return t_d * abs(vals[key])
+        if kind in ("u", "w"):
+            d = vals.get(("d",) + key[1:])
+            return math.inf if d is None else t_d * abs(d)
+        return t_f * abs(vals[key]) if math.isfinite(vals[key]) else math.inf
+
+    return tol
+
+
+def _order(key, label) -> int:
+    """Expected order: 2, or 1 for a self-contact force (module accuracy)."""
+    return 1 if _self_contact(label) else 2
+
+
+def _self_contact(label) -> bool:
+    return label is not None and str(label).endswith("self-contact")
+
+
+def _required(key, label) -> bool:
+    """Every number drives the mesh except a node's self-contact force (first order and
+    noisy: docs/accuracy.md); the finger's allowable force always does."""
+    return not (key[0] == "F" and _self_contact(label))
+
+
+def evaluate_design_accurate(
+    params: dict,
+    forces: Sequence[float] = PAPER_FORCES,
+    *,
+    model: str = "joint",
+    targets: tuple[float, float] = (DISPLACEMENT_TARGET, FORCE_TARGET),
+    solve_options: dict | None = None,
+    shape_node: int = 2,
+    allowable: bool = True,
+    max_elems: int = 64,
+) -> dict:
+    """:func:`evaluate_design` on the mesh that meets the accuracy targets, with every number's
+    estimated error (:func:`finray_rs.accuracy.converge`: 4, 8, 16, ... elements per segment).
+
+    Args:
+        targets: (displacement, force) relative targets (0.1 %, 0.5 %); a displacement's
+            error is relative to |d| of its node and load case, a force's to the force.
+        model: "joint" (the validated :class:`JointFinRay`, default) or "paper".
+        max_elems: the finest mesh tried.
+
+    Returns the result of the finest mesh evaluated, plus ``errors`` (the same layout as the
+    values: ``displacement[i][f]``, ``uw[i][f]`` (eu, ew), ``stiffness[i]`` [m, N/m],
+    ``allowable[i]`` [N], ``design_allowable`` [N]; inf = not estimated / not converged),
+    ``targets_met`` (every number within its target, except a node's self-contact force:
+    first order and noisy, it does not drive the mesh), ``all_met`` (those too), ``missed``
+    (the keys of the numbers that miss their target, as strings) and ``mesh`` = {model, elems_per_segment, levels, seconds}.
+    """
+    opts = dict(solve_options or {})
+
+    def evaluate(n):
+        res = evaluate_design(params, forces, n, opts, shape_node, allowable, model=model)
+        return _flat_values(res), res
+
+    conv = converge(evaluate, _tolerance(targets), order=_order, max_elems=max_elems, required=_required)
+    out = dict(conv.result)
+    est = conv.estimates
+    inf = math.inf
+
+    def err(key):
+        e = est.get(key)
+        return inf if e is None else e.error
+
+    errors: dict = {"displacement": {}, "uw": {}, "stiffness": {}}
+    for i, row in out["displacement"].items():
+        errors["displacement"][i] = [err(("d", i, f)) for f in range(len(row))]
+        errors["uw"][i] = [[err(("u", i, f)), err(("w", i, f))] for f in range(len(row))]
+        errors["stiffness"][i] = err(("k", i))
+    if allowable:
+        errors["allowable"] = {i: err(("F", i)) for i in out["allowable"]}
+        errors["design_allowable"] = err(("Fmin",))
+    out["errors"] = errors
+    out["targets"] = list(targets)
+    out["targets_met"] = bool(conv.met)  # every number except per-node self-contact forces
+    out["all_met"] = bool(conv.all_met)
+    out["missed"] = [",".join(map(str, k)) for k, e in est.items() if not e.met]
+    out["mesh"] = {"model": model, "elems_per_segment": conv.elems_per_segment, "levels": list(conv.levels),
+                   "seconds": conv.seconds}
+    return out
+
+
 class Progress:
     """A minimal progress bar on stderr (no dependency): ``Progress(total)(done)``.
 
@@ -159,8 +276,11 @@ class Progress:
 
 
 def _evaluate_item(item):
-    params, forces, eps, opts, allowable = item
-    return evaluate_design(params, forces, eps, opts, allowable=allowable)
+    params, forces, eps, opts, allowable, model, targets = item
+    if targets is not None:
+        return evaluate_design_accurate(params, forces, model=model, targets=targets, solve_options=opts,
+                                        allowable=allowable)
+    return evaluate_design(params, forces, eps, opts, allowable=allowable, model=model)
 
 
 def sweep(
@@ -172,14 +292,20 @@ def sweep(
     executor: Executor | None = None,
     progress: Callable[[int], None] | None = None,
     allowable: bool = True,
+    model: str = "paper",
+    targets: tuple[float, float] | None = None,
 ) -> list[dict]:
-    """Evaluate many designs (FinRay kwargs each) with :func:`evaluate_design`.
+    """Evaluate many designs (FinRay kwargs each) with :func:`evaluate_design` on
+    ``elems_per_segment``, or with ``targets`` (displacement, force) with
+    :func:`evaluate_design_accurate` (each design on its own converged mesh); ``model``
+    "paper" or "joint".
 
     ``executor``: any ``concurrent.futures.Executor`` (``ProcessPoolExecutor``, a Dask
     client's ``get_executor()``, ...); None runs serially in this process. Results come back
     in the order of ``designs`` and equal the serial ones.
     """
-    items = [(dict(d), tuple(forces), elems_per_segment, solve_options, allowable) for d in designs]
+    items = [(dict(d), tuple(forces), elems_per_segment, solve_options, allowable, model,
+              None if targets is None else tuple(targets)) for d in designs]
     results: list[dict] = []
     if executor is None:
         for n, item in enumerate(items, 1):
