@@ -28,6 +28,32 @@ DEFAULT_MIN_ALLOWABLE = 1.5
 
 PNG_NAME = "finray_deformed.png"
 
+MODEL_HELP = ("beam model of the design numbers: joint (finite joints, Timoshenko: the model validated "
+              "against the continuum, docs/validation.md; default) or paper (the paper's plain model)")
+
+
+def relative_target(text: str) -> float:
+    """An argparse type: a relative accuracy target in (0, 0.5), e.g. 1e-3 = 0.1 %."""
+    value = finite_float(text)
+    if not 0 < value < 0.5:
+        raise argparse.ArgumentTypeError(f"expected a relative target in (0, 0.5), e.g. 1e-3 for 0.1 %, got {text!r}")
+    return value
+
+
+def _add_accuracy(g, d=lambda v: v, *, elems_help: str) -> None:
+    """--model, --target-disp, --target-force, --elems, --max-elems (shared by the commands)."""
+    from .accuracy import DISPLACEMENT_TARGET, FORCE_TARGET
+
+    g.add_argument("--model", choices=("joint", "paper"), default=d("joint"), help=MODEL_HELP)
+    g.add_argument("--target-disp", type=relative_target, default=d(DISPLACEMENT_TARGET), metavar="REL",
+                   help=f"accuracy target of every displacement, relative to |d| (default {DISPLACEMENT_TARGET:g} "
+                        "= 0.1 %%)")
+    g.add_argument("--target-force", type=relative_target, default=d(FORCE_TARGET), metavar="REL",
+                   help=f"accuracy target of every allowable force, relative (default {FORCE_TARGET:g} = 0.5 %%)")
+    g.add_argument("--elems", type=bounded_int(1, MAX_ELEMS), default=d(None), metavar="N", help=elems_help)
+    g.add_argument("--max-elems", type=bounded_int(4, MAX_ELEMS), default=d(64), metavar="N",
+                   help="finest mesh the accuracy targets may ask for (default 64 elements per segment)")
+
 
 def bounded_int(low: int, high: int):
     """An argparse type: an integer in ``low..high`` (inclusive), else a usage error."""
@@ -101,13 +127,14 @@ _RUN_EXAMPLES = """\
 examples:
   finray                                  the paper's default finger, F = 0.2..0.8 N at each node
   finray run -k 3 --top-angle 35 --no-plot
+  finray --model paper --target-force 1e-3   the paper's plain model first, forces to 0.1 %
   finray run --forces 0.1,0.5 --csv results.csv --out figures/
 """
 
 _STUDY_EXAMPLES = """\
 examples:
   finray study                            all four studies into finray_study/
-  finray study --only top-angle --elems 4 --out angle_study
+  finray study --only top-angle --model paper --out angle_study
   finray study --workers 2 --no-plot      tables and CSVs only
 """
 
@@ -115,6 +142,7 @@ _SOLVE_EXAMPLES = """\
 examples:
   finray solve examples/default_finger.toml
   finray solve examples/default_finger.toml --out results.json --figure shapes.png
+  finray solve examples/default_finger.toml --model paper
 """
 
 _OPTIMIZE_EXAMPLES = f"""\
@@ -143,10 +171,12 @@ def _run_options(suppress: bool = False) -> argparse.ArgumentParser:
                    help="rib angle from horizontal [deg], positive rising toward the back side (default 0)")
     g.add_argument("--connection", choices=("rigid", "simple"), default=d("rigid"),
                    help="rib-to-side connection: rigid (default) or simple (pinned)")
-    g.add_argument("--elems", type=bounded_int(1, MAX_ELEMS), default=d(4), metavar="N",
-                   help="beam elements per segment between junctions (default 4)")
+    _add_accuracy(g, d, elems_help="a fixed mesh of N beam elements per segment instead of the one the targets "
+                  "choose (errors estimated from N/4, N/2, N; marked ! where above the target)")
     g.add_argument("--forces", type=force_list, default=d(DEFAULT_FORCES), metavar="F1,F2,...",
                    help="forces [N], comma-separated (default 0.2,0.4,0.6,0.8)")
+    g.add_argument("--no-allowable", action="store_true", default=d(False),
+                   help="skip the maximum allowable forces")
     g.add_argument("--out", default=d("."), metavar="DIR",
                    help=f"directory for {PNG_NAME} (default: current directory)")
     g.add_argument("--no-plot", action="store_true", default=d(False),
@@ -164,8 +194,8 @@ def _add_study(sub) -> None:
         description="Run the paper's design studies (crossbeams, top angle, inclination, connection) "
         "and write a report folder (Markdown, CSV, PNG).", epilog=_STUDY_EXAMPLES, formatter_class=_FMT)
     p.add_argument("--out", default="finray_study", metavar="DIR", help="report folder (default: finray_study)")
-    p.add_argument("--elems", type=bounded_int(1, MAX_ELEMS), default=8, metavar="N",
-                   help="elements per segment (default 8: 4 overestimates collapse forces by ~10 %%)")
+    _add_accuracy(p, elems_help="a fixed mesh of N elements per segment instead of the one the targets choose "
+                  "per design (errors estimated from N/4, N/2, N)")
     p.add_argument("--forces", type=force_list, default=PAPER_FORCES, metavar="F1,F2,...",
                    help="forces [N] (default 0.2,0.4,0.6,0.8)")
     p.add_argument("--no-allowable", action="store_true", help="skip the maximum allowable forces")
@@ -189,6 +219,9 @@ def _add_solve(sub) -> None:
                         "final state (u, w [m], theta [rad]) of every node and the reactions")
     p.add_argument("--figure", default=None, metavar="PNG",
                    help="draw every finger undeformed and deformed under each load case")
+    p.add_argument("--model", choices=("joint", "paper"), default=None,
+                   help="beam model of every finger (default: the scene's `model`, else joint: the validated "
+                        "model; paper: the paper's plain model)")
 
 
 def _add_optimize(sub) -> None:
@@ -203,7 +236,13 @@ def _add_optimize(sub) -> None:
                    help="contact junction Ci of the compliance (default 2); at most the grid's smallest k")
     p.add_argument("--force", type=positive_float, default=0.4, help="reference force [N] (default 0.4)")
     p.add_argument("--elems", type=bounded_int(1, MAX_ELEMS), default=8, metavar="N",
-                   help="elements per segment (default 8)")
+                   help="elements per segment of the screening of the grid (default 8); the printed numbers "
+                        "are re-evaluated on meshes meeting the targets")
+    p.add_argument("--model", choices=("joint", "paper"), default="joint", help=MODEL_HELP)
+    p.add_argument("--target-disp", type=relative_target, default=1e-3, metavar="REL",
+                   help="accuracy target of the printed compliances (default 1e-3)")
+    p.add_argument("--target-force", type=relative_target, default=5e-3, metavar="REL",
+                   help="accuracy target of the printed allowable forces (default 5e-3)")
     p.add_argument("--quick", action="store_true", help="a small grid of 12 designs (for a first look)")
     p.add_argument("--workers", type=bounded_int(1, MAX_WORKERS), default=1, metavar="N",
                    help="worker processes (default 1)")

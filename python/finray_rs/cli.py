@@ -27,7 +27,7 @@ import numpy as np
 from ._cli_args import COMMANDS, DEFAULT_FORCES, PNG_NAME, build_parser, suggest_command
 from ._cli_commands import error as _error
 from ._cli_commands import optimize_command, solve_command, study_command
-from .tables import components_table, displacement_table, force_label, to_csv
+from .tables import force_label
 
 __all__ = ["main", "build_parser", "run_study", "Study", "DEFAULT_FORCES"]
 
@@ -194,58 +194,90 @@ def main(argv: Sequence[str] | None = None) -> int:
     return run_command(args)
 
 
+def _describe_mesh(res: dict) -> str:
+    m = res["mesh"]
+    levels = "/".join(str(n) for n in m["levels"])
+    return (f"{m['model']}: {m['elems_per_segment']} elements/segment ({len(res['elements'])} elements; "
+            f"meshes {levels} evaluated, {m['seconds']:.1f} s)")
+
+
 def run_command(args) -> int:
-    """``finray run`` (and ``finray`` alone): the design study of one finger, printed."""
-    from . import FinRay, FinrayError, GeometryError, ModelError, OptionsError
+    """``finray run`` (and ``finray`` alone): one finger, both beam models side by side, every
+    number on a mesh meeting its accuracy target and printed with its estimated error."""
+    from . import FinrayError, GeometryError, ModelError, OptionsError
     from ._mpl import PLOT_HINT, have_matplotlib
+    from .accuracy_tables import (allowable_side_by_side, components_with_errors, results_csv,
+                                  side_by_side_displacements)
+    from .joints import build_finger
     from .plotting import describe_finger
+    from .study import evaluate_design_accurate
 
     if not args.no_plot and not have_matplotlib():
         return _error(PLOT_HINT)
 
-    kwargs = dict(n_crossbeams=args.crossbeams, inclination=math.radians(args.inclination),
-                  connection=args.connection, elems_per_segment=args.elems)
+    params = dict(n_crossbeams=args.crossbeams, inclination=math.radians(args.inclination),
+                  connection=args.connection)
     if args.top_angle is not None:
-        kwargs["top_angle"] = math.radians(args.top_angle)
+        params["top_angle"] = math.radians(args.top_angle)
+    models = [args.model] + [m for m in ("joint", "paper") if m != args.model]
     try:
-        finray = FinRay(**kwargs)
+        finger = build_finger(args.model, params, elems_per_segment=4)
     except (ModelError, OptionsError) as exc:  # GeometryError is a ModelError
         kind = "invalid finger geometry" if isinstance(exc, GeometryError) else "invalid finger"
         text = str(exc)
         return _error(text if text.lower().startswith("invalid") else f"{kind}: {text}")
 
-    describe = describe_finger(finray)
-    n_nodes = int(finray.nodes.shape[0])
-    n_elems = int(finray.elements.shape[0])
-    print(f"{describe}; mesh {n_nodes} nodes, {n_elems} elements")
+    targets = (args.target_disp, args.target_force)
+    print(describe_finger(finger).rsplit(",", 1)[0])
     print("Design study: dead point force F along +x at contact-side node i = 1.."
-          f"{finray.n_crossbeams}, F = {', '.join(force_label(f) for f in args.forces)}")
-    print()
-
+          f"{finger.n_crossbeams}, F = {', '.join(force_label(f) for f in args.forces)}")
+    print(f"Models: {models[0]} (the design numbers) beside {models[1]}; joint = finite joints + Timoshenko "
+          "(validated against the continuum, docs/validation.md), paper = the paper's plain beam model")
+    print(f"Accuracy targets: displacements {100 * targets[0]:g} % of |d|, allowable forces {100 * targets[1]:g} %; "
+          "each number ± its estimated discretization error (Richardson, h²); ! = above its target")
+    t0 = time.perf_counter()
+    results = {}
     try:
-        study = run_study(finray, args.forces)
+        for m in models:
+            results[m] = evaluate_design_accurate(params, args.forces, model=m, targets=targets,
+                                                  allowable=not args.no_allowable, max_elems=args.max_elems,
+                                                  elems_per_segment=args.elems)
     except (ModelError, OptionsError) as exc:
         return _error(f"invalid model: {exc}")
     except FinrayError as exc:
         return _error(f"solver failed: {exc}")
-
-    notes = [f"  node {i}, {force_label(f)}: {why}" for (i, f), why in sorted(study.failures.items())]
-    short = f"k = {finray.n_crossbeams}, {finray.connection}, inclination {args.inclination:+g} deg"
+    elapsed = time.perf_counter() - t0
+    for m in models:
+        print(f"Mesh {_describe_mesh(results[m])}")
+    print(f"(one mesh per model, reused for every load case; choosing and solving took {elapsed:.1f} s)")
+    print()
+    short = f"k = {finger.n_crossbeams}, {finger.connection}, inclination {args.inclination:+g} deg"
     if args.top_angle is not None:
         short += f", top angle {args.top_angle:g} deg"
-    print(displacement_table(study.magnitudes(), finger=short, forces=study.forces,
-                             notes=notes))
-    print("SD = population standard deviation over the forces of the row (as in the paper).")
-    if study.messages:
-        (i, f), msg = sorted(study.messages.items())[0]
-        print(f"Solver message (node {i}, {force_label(f)}): {msg}")
+    print(f"{short}: displacement magnitude |d| at the loaded node [mm], {' | '.join(models)}")
+    print(side_by_side_displacements(results, args.forces))
+    fails = sorted(set().union(*(r["failures"] for r in results.values())))
+    for key in fails:
+        print(f"N.A.: node {key.split(',')[0]}: no converged solution at that force")
     print()
-    print(components_table(study.components(), finger=short, forces=study.forces))
+    primary = results[models[0]]
+    print(f"{short}: displacement (u, w) of the loaded node [mm], {models[0]} model")
+    print(components_with_errors(primary, args.forces))
     print()
+    if not args.no_allowable:
+        print(f"{short}: maximum allowable force [N] (first critical point or self-contact of a dead push at "
+              "node i; finger = the smallest)")
+        print(allowable_side_by_side(results))
+        if any(r["missed"] for r in results.values()):
+            print("! = estimated error above the target: a node's self-contact force (members touching) converges at "
+                  "first order only and does not drive the mesh (docs/accuracy.md)." if all(
+                      k.startswith("F,") for r in results.values() for k in r["missed"]) else
+                  "! = estimated error above the target (a fixed --elems mesh, or --max-elems too small).")
+        print()
 
     if args.csv is not None:
         try:
-            to_csv(study.magnitudes(), study.components(), forces=study.forces, path=args.csv)
+            results_csv(results, args.forces, args.csv)
         except OSError as exc:
             return _error(f"cannot write {args.csv}: {exc}")
         print(f"wrote {os.path.abspath(args.csv)}")
@@ -253,15 +285,19 @@ def run_command(args) -> int:
     if not args.no_plot:
         from .plotting import plot_study
 
+        shown = build_finger(models[0], params, elems_per_segment=primary["mesh"]["elems_per_segment"])
         try:
+            study = run_study(shown, args.forces)
             os.makedirs(args.out, exist_ok=True)
             path = os.path.join(args.out, PNG_NAME)
-            plot_study(finray, study.solutions, path)
+            plot_study(shown, study.solutions, path)
         except OSError as exc:
             return _error(f"cannot write the plot to {args.out}: {exc}")
+        except FinrayError as exc:
+            return _error(f"solver failed: {exc}")
         print(f"wrote {os.path.abspath(path)}")
 
-    n, it, fac = study.totals()
-    print(f"total solve time: {study.solve_time:.3f} s for {n} solves "
-          f"({it} Newton iterations, {fac} factorizations)")
+    iters = sum(r["iterations"] for r in results.values())
+    print(f"total time: {elapsed:.1f} s on the chosen meshes and the coarser ones of the error estimates "
+          f"({iters} Newton iterations on the chosen meshes, load control)")
     return 0

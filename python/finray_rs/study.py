@@ -20,7 +20,7 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from .accuracy import DISPLACEMENT_TARGET, FORCE_TARGET, converge
+from .accuracy import DISPLACEMENT_TARGET, FORCE_TARGET, Convergence, Estimate, converge
 from .errors import ConvergenceError, MechanismError
 from .joints import build_finger
 
@@ -200,6 +200,7 @@ def evaluate_design_accurate(
     shape_node: int = 2,
     allowable: bool = True,
     max_elems: int = 64,
+    elems_per_segment: int | None = None,
 ) -> dict:
     """:func:`evaluate_design` on the mesh that meets the accuracy targets, with every number's
     estimated error (:func:`finray_rs.accuracy.converge`: 4, 8, 16, ... elements per segment).
@@ -209,6 +210,9 @@ def evaluate_design_accurate(
             error is relative to |d| of its node and load case, a force's to the force.
         model: "joint" (the validated :class:`JointFinRay`, default) or "paper".
         max_elems: the finest mesh tried.
+        elems_per_segment: a fixed mesh N instead of the converged one: the numbers are from
+            N, their errors estimated from N/4, N/2, N (N a multiple of 4; otherwise the
+            errors are inf, "not estimated").
 
     Returns the result of the finest mesh evaluated, plus ``errors`` (the same layout as the
     values: ``displacement[i][f]``, ``uw[i][f]`` (eu, ew), ``stiffness[i]`` [m, N/m],
@@ -223,7 +227,21 @@ def evaluate_design_accurate(
         res = evaluate_design(params, forces, n, opts, shape_node, allowable, model=model)
         return _flat_values(res), res
 
-    conv = converge(evaluate, _tolerance(targets), order=_order, max_elems=max_elems, required=_required)
+    if elems_per_segment is not None and (elems_per_segment < 4 or elems_per_segment % 4):
+        vals, res = evaluate(int(elems_per_segment))
+        conv = Convergence(int(elems_per_segment), {}, [int(elems_per_segment)], [vals], [res])
+        tol = _tolerance(targets)
+        for key, v in vals.items():
+            x = v[0] if isinstance(v, tuple) else v
+            if x is not None:
+                conv.estimates[key] = Estimate(x, math.inf, tol(key, {k: (w[0] if isinstance(w, tuple) else w)
+                                                                      for k, w in vals.items()}))
+    elif elems_per_segment is not None:
+        n = int(elems_per_segment)
+        conv = converge(evaluate, _tolerance(targets), order=_order, start=n // 4, max_elems=n,
+                        required=lambda key, label: True)
+    else:
+        conv = converge(evaluate, _tolerance(targets), order=_order, max_elems=max_elems, required=_required)
     out = dict(conv.result)
     est = conv.estimates
     inf = math.inf
@@ -279,7 +297,7 @@ def _evaluate_item(item):
     params, forces, eps, opts, allowable, model, targets = item
     if targets is not None:
         return evaluate_design_accurate(params, forces, model=model, targets=targets, solve_options=opts,
-                                        allowable=allowable)
+                                        allowable=allowable, elems_per_segment=eps)
     return evaluate_design(params, forces, eps, opts, allowable=allowable, model=model)
 
 
@@ -287,7 +305,7 @@ def sweep(
     designs: Iterable[dict],
     forces: Sequence[float] = PAPER_FORCES,
     *,
-    elems_per_segment: int = 4,
+    elems_per_segment: int | None = None,
     solve_options: dict | None = None,
     executor: Executor | None = None,
     progress: Callable[[int], None] | None = None,
@@ -296,14 +314,17 @@ def sweep(
     targets: tuple[float, float] | None = None,
 ) -> list[dict]:
     """Evaluate many designs (FinRay kwargs each) with :func:`evaluate_design` on
-    ``elems_per_segment``, or with ``targets`` (displacement, force) with
-    :func:`evaluate_design_accurate` (each design on its own converged mesh); ``model``
-    "paper" or "joint".
+    ``elems_per_segment`` (default 4), or with ``targets`` (displacement, force) with
+    :func:`evaluate_design_accurate` (each design on its own converged mesh, or on
+    ``elems_per_segment`` if that is not None, with error estimates); ``model`` "paper" or
+    "joint".
 
     ``executor``: any ``concurrent.futures.Executor`` (``ProcessPoolExecutor``, a Dask
     client's ``get_executor()``, ...); None runs serially in this process. Results come back
     in the order of ``designs`` and equal the serial ones.
     """
+    if elems_per_segment is None and targets is None:
+        elems_per_segment = 4
     items = [(dict(d), tuple(forces), elems_per_segment, solve_options, allowable, model,
               None if targets is None else tuple(targets)) for d in designs]
     results: list[dict] = []
