@@ -7,6 +7,7 @@ import json
 import math
 import os
 import sys
+import time
 from argparse import Namespace
 
 __all__ = ["error", "study_command", "solve_command", "optimize_command"]
@@ -97,37 +98,53 @@ def study_command(args: Namespace) -> int:
         studies = {args.only: studies[args.only]}
     designs = [params for variants in studies.values() for _, params in variants]
     progress = Progress(len(designs), "designs", enabled=not args.quiet)
+    targets = (args.target_disp, args.target_force)
+    opts = dict(elems_per_segment=args.elems, progress=progress, allowable=not args.no_allowable,
+                model=args.model, targets=targets)
+    t0 = time.perf_counter()
     try:
         if args.workers > 1:
             with ProcessPoolExecutor(args.workers) as ex:
-                flat = sweep(designs, args.forces, elems_per_segment=args.elems, executor=ex, progress=progress,
-                             allowable=not args.no_allowable)
+                flat = sweep(designs, args.forces, executor=ex, **opts)
         else:
-            flat = sweep(designs, args.forces, elems_per_segment=args.elems, progress=progress,
-                         allowable=not args.no_allowable)
+            flat = sweep(designs, args.forces, **opts)
     except FinrayError as exc:
         return error(str(exc))
+    elapsed = time.perf_counter() - t0
     results, k = {}, 0
     for study, variants in studies.items():
         results[study] = flat[k:k + len(variants)]
         k += len(variants)
+    meshes = sorted({r["mesh"]["elems_per_segment"] for r in flat})
+    mesh_cost = sum(r["mesh"]["seconds"] for r in flat)
+    mesh_text = (f"a fixed mesh of {args.elems} elements per segment (errors from {args.elems // 4 or '?'}, "
+                 f"{args.elems // 2 or '?'}, {args.elems})" if args.elems is not None else
+                 f"per design the mesh meeting the targets ({', '.join(map(str, meshes))} elements per segment)")
     settings = (f"Default finger of docs/scenes.md §1 (H = 72 mm, W = 40 mm, k = 4, E = 20 MPa, "
-                f"b × h = 20 × 1 mm), {args.elems} elements per segment, forces "
-                f"{', '.join(f'{f:g}' for f in args.forces)} N.")
+                f"b × h = 20 × 1 mm), {args.model} beam model, forces {', '.join(f'{f:g}' for f in args.forces)} N; "
+                f"{mesh_text}. Accuracy targets: displacements {100 * targets[0]:g} % of |d|, allowable forces "
+                f"{100 * targets[1]:g} %; every number ± its estimated discretization error (Richardson, h²), "
+                f"! = above its target (a node's self-contact force converges at first order and does not drive "
+                f"the mesh: docs/accuracy.md). Choosing the meshes and solving: {mesh_cost:.1f} s.")
     try:
         path = write_report(studies, results, args.out, settings=settings, figures=not args.no_plot)
     except OSError as exc:
         return error(f"cannot write the report to {args.out}: {exc}")
-    print(f"|d| [mm] at the loaded node 2 for F = {', '.join(f'{f:g}' for f in args.forces)} N; "
-          "maximum allowable force [N]:")
+    from .accuracy_tables import cell
+
+    print(f"{args.model} model: |d| [mm] at the loaded node 2 for F = {', '.join(f'{f:g}' for f in args.forces)} N; "
+          f"maximum allowable force [N]; mesh [elements per segment] ({elapsed:.1f} s):")
     for study, variants in studies.items():
         for (label, _), res in zip(variants, results[study]):
             row = res["displacement"].get(2, [])
-            cells = "  ".join("  N.A. " if d is None else f"{d * 1e3:7.3f}" for d in row)
+            errs = res["errors"]["displacement"].get(2, [])
+            cells = "  ".join(f"{cell(d, e, math.inf if d is None else targets[0] * d):>14}" for d, e in zip(row, errs))
             a = res.get("design_allowable")
             allow = "" if "allowable" not in res else (
-                "   max. allowable: none found" if a is None else f"   max. allowable {a['force']:.3f} N (node {a['node']})")
-            print(f"  {study:>11}: {label:<8} {cells}{allow}")
+                "   max. allowable: none found" if a is None else
+                f"   max. allowable {cell(a['force'], res['errors']['design_allowable'], targets[1] * a['force'], scale=1.0)}"
+                f" N (node {a['node']})")
+            print(f"  {study:>11}: {label:<8} {cells}{allow}   mesh {res['mesh']['elems_per_segment']}")
     print(f"\nwrote {os.path.abspath(path)} (tables, CSVs and figures in that folder)")
     return 0
 

@@ -23,15 +23,33 @@ def _row_stats(values_mm):
     return float(np.mean(vals)), float(np.std(vals))  # population SD, as the paper's tables
 
 
+def _with_error(value, error, tolerance, scale=1e3, decimals=3) -> str:
+    """``value ± error`` (scaled) when the result carries error estimates."""
+    from .accuracy_tables import cell
+
+    return cell(value, error, tolerance, scale=scale, decimals=decimals)
+
+
 def _design_table(res: dict) -> list[str]:
     forces = res["forces"]
+    errs = res.get("errors")
     head = "| node | " + " | ".join(f"|d| [mm] at {f:g} N" for f in forces) + " | mean [mm] | SD [mm] |"
     lines = [head, "|" + "---|" * (len(forces) + 3)]
     for i in sorted(res["displacement"], key=int):
         row = res["displacement"][i]
         mean, sd = _row_stats([None if v is None else v * 1e3 for v in row])
-        stats = "N.A. | N.A." if mean is None else f"{mean:.3f} | {sd:.3f}"
-        lines.append(f"| {i} | " + " | ".join(_fmt_mm(v) for v in row) + f" | {stats} |")
+        if errs is None:
+            stats = "N.A. | N.A." if mean is None else f"{mean:.3f} | {sd:.3f}"
+            cells = [_fmt_mm(v) for v in row]
+        else:
+            # per-cell estimates; the mean's error is at most their mean, the SD's at most their max
+            e = [x for v, x in zip(row, errs["displacement"][i]) if v is not None]
+            t = res["targets"][0]
+            cells = [_with_error(v, x, math.inf if v is None else t * v) for v, x in zip(row, errs["displacement"][i])]
+            stats = "N.A. | N.A." if mean is None else (
+                _with_error(mean / 1e3, float(np.mean(e)), t * mean / 1e3) + " | "
+                + _with_error(sd / 1e3, float(np.max(e)), math.inf))
+        lines.append(f"| {i} | " + " | ".join(cells) + f" | {stats} |")
     return lines
 
 
@@ -44,7 +62,10 @@ def _stiffness_table(studies: dict, results: dict) -> list[str]:
             cells = []
             for i in range(1, kmax + 1):
                 s = res["stiffness"].get(i)
-                cells.append("" if i > res["n_crossbeams"] else ("N.A." if s is None else f"{s / 1e3:.3f}"))
+                errs = res.get("errors")
+                text = ("N.A." if s is None else f"{s / 1e3:.3f}") if errs is None or s is None else _with_error(
+                    s, errs["stiffness"][i], res["targets"][0] * s, scale=1e-3)
+                cells.append("" if i > res["n_crossbeams"] else text)
             lines.append(f"| {study} | {label} | " + " | ".join(cells) + " |")
     return lines
 
@@ -56,12 +77,20 @@ def _allowable_table(studies: dict, results: dict) -> list[str]:
             if "allowable" not in res:
                 continue
             cells = []
+            errs = res.get("errors")
+            t_f = res["targets"][1] if errs else None
+
+            def force(v, e):
+                return f"{v:.3f}" if errs is None else _with_error(v, e, t_f * v, scale=1.0)
+
             for i in range(1, res["n_crossbeams"] + 1):
                 a = res["allowable"][i]
+                e = errs["allowable"][i] if errs else None
                 cells.append(f"none up to |d| = {a['searched_to'] * 1e3:.0f} mm" if a["force"] is None
-                             else f"{a['force']:.3f} ({a['kind']}, |d| {a['displacement'] * 1e3:.1f} mm)")
+                             else f"{force(a['force'], e)} ({a['kind']}, |d| {a['displacement'] * 1e3:.1f} mm)")
             d = res.get("design_allowable")
-            summary = "none found" if d is None else f"**{d['force']:.3f}** at node {d['node']}"
+            summary = "none found" if d is None else (
+                f"**{force(d['force'], errs['design_allowable'] if errs else None)}** at node {d['node']}")
             rows.append(f"| {study} | {label} | {summary} | " + " | ".join(cells) + " |")
     if not rows:
         return []
