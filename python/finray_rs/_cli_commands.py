@@ -191,31 +191,47 @@ def optimize_command(args: Namespace) -> int:
         if args.workers > 1:
             with ProcessPoolExecutor(args.workers) as ex:
                 res = optimize_grid(args.min_allowable, grid, node=args.node, force=args.force,
-                                    elems_per_segment=args.elems, executor=ex, progress=progress)
+                                    elems_per_segment=args.elems, executor=ex, progress=progress, model=args.model)
         else:
             res = optimize_grid(args.min_allowable, grid, node=args.node, force=args.force,
-                                elems_per_segment=args.elems, progress=progress)
+                                elems_per_segment=args.elems, progress=progress, model=args.model)
+        from .optimize_accuracy import refine_result
+
+        targets = (args.target_disp, args.target_force)
+        fine = refine_result(res, node=args.node, force=args.force, model=args.model, targets=targets)
     except FinrayError as exc:
         return error(str(exc))
+    from .accuracy_tables import cell
+
+    def compliance(r):
+        return cell(r["compliance"], r["compliance_error"], targets[0] * r["compliance"], scale=1e3, decimals=2)
+
+    def allowable(r):
+        if math.isinf(r["allowable"]):
+            return "none found"
+        return cell(r["allowable"], r["allowable_error"], targets[1] * r["allowable"], scale=1.0)
     try:
         os.makedirs(args.out, exist_ok=True)
     except OSError as exc:
         return error(f"cannot write the report to {args.out}: {exc}")
     lines = [f"# Most compliant finger with maximum allowable force >= {args.min_allowable:g} N", "",
-             f"Grid of {n} designs ({sum(r['valid'] for r in res.evaluated)} valid geometries); compliance "
-             f"|d|/F [mm/N] at node {args.node} under {args.force:g} N; {args.elems} elements per segment.", ""]
-    if res.best is None:
-        lines.append("No design of the grid meets the bound.")
+             f"Grid of {n} designs ({sum(r['valid'] for r in res.evaluated)} valid geometries), {args.model} beam "
+             f"model; compliance |d|/F [mm/N] at node {args.node} under {args.force:g} N. Screened on {args.elems} "
+             f"elements per segment; every number below re-evaluated on a mesh meeting the targets "
+             f"({100 * targets[0]:g} % compliance, {100 * targets[1]:g} % allowable force; ± = estimated "
+             f"discretization error, Richardson) — {fine['tried']} designs, {fine['seconds']:.1f} s.", ""]
+    if fine["best"] is None:
+        lines.append("No design of the grid meets the bound (re-evaluated allowable force minus its error).")
     else:
-        b = res.best
-        lines += [f"**Optimum**: {_describe_design(b['design'])}: compliance {b['compliance'] * 1e3:.2f} mm/N, "
-                  f"maximum allowable force {b['allowable']:.3f} N (node {b['allowable_node']}, {b['kind']}).", ""]
+        b = fine["best"]
+        lines += [f"**Optimum**: {_describe_design(b['design'])}: compliance {compliance(b)} mm/N, "
+                  f"maximum allowable force {allowable(b)} N (node {b['allowable_node']}, {b['kind']}; "
+                  f"{b['elems_per_segment']} elements per segment).", ""]
     lines += ["## Trade-off (Pareto front: no design is both more compliant and stronger)", "",
               "| compliance [mm/N] | max. allowable force [N] | design (angles in deg, thickness in mm) |",
               "|---|---|---|"]
-    for r in res.front:
-        allow = "none found" if math.isinf(r["allowable"]) else f"{r['allowable']:.3f}"
-        lines.append(f"| {r['compliance'] * 1e3:.2f} | {allow} | {_describe_design(r['design'])} |")
+    for r in fine["front"]:
+        lines.append(f"| {compliance(r)} | {allowable(r)} | {_describe_design(r['design'])} |")
     if not args.no_plot:
         from .figures import tradeoff_figure
 

@@ -19,7 +19,7 @@ from typing import Callable, Sequence
 
 from ._validate import integer, number
 from .errors import ConvergenceError, GeometryError, OptionsError
-from .finray import FinRay
+from .joints import build_finger
 
 __all__ = ["default_grid", "evaluate_tradeoff", "optimize_grid", "OptimizeResult", "pareto_front"]
 
@@ -47,14 +47,16 @@ def _finger_kwargs(design: dict) -> dict:
     return d
 
 
-def evaluate_tradeoff(design: dict, node: int = 2, force: float = 0.4, elems_per_segment: int = 8) -> dict:
+def evaluate_tradeoff(design: dict, node: int = 2, force: float = 0.4, elems_per_segment: int = 8,
+                      model: str = "paper") -> dict:
     """Compliance |d|/F [m/N] at contact junction ``node`` under ``force`` [N], and the
     finger's maximum allowable force [N] (smallest over its nodes; inf if none was found
-    before a node moved one finger height). ``valid`` is False for impossible geometry."""
+    before a node moved one finger height). ``valid`` is False for impossible geometry.
+    ``model``: "paper" (FinRay) or "joint" (JointFinRay)."""
     out = {"design": dict(design), "valid": True, "compliance": math.nan, "allowable": math.nan,
            "allowable_node": None, "kind": None}
     try:
-        finger = FinRay(**_finger_kwargs(design), elems_per_segment=elems_per_segment)
+        finger = build_finger(model, _finger_kwargs(design), elems_per_segment=elems_per_segment)
     except GeometryError as exc:
         out.update(valid=False, reason=str(exc))
         return out
@@ -76,8 +78,8 @@ def evaluate_tradeoff(design: dict, node: int = 2, force: float = 0.4, elems_per
 
 
 def _evaluate(item):
-    design, node, force, eps = item
-    return evaluate_tradeoff(design, node, force, eps)
+    design, node, force, eps, model = item
+    return evaluate_tradeoff(design, node, force, eps, model)
 
 
 def pareto_front(results: Sequence[dict]) -> list[dict]:
@@ -112,9 +114,10 @@ def optimize_grid(
     elems_per_segment: int = 8,
     executor: Executor | None = None,
     progress: Callable[[int], None] | None = None,
+    model: str = "paper",
 ) -> OptimizeResult:
     """Exhaustive search of ``grid`` (every combination of its values) for the most compliant
-    design with allowable force >= ``min_allowable`` [N]."""
+    design with allowable force >= ``min_allowable`` [N]; ``model`` "paper" or "joint"."""
     min_allowable = number("min_allowable [N]", min_allowable, positive=True)
     node = integer("node", node, minimum=1)
     force = number("force [N]", force, positive=True)
@@ -127,7 +130,7 @@ def optimize_grid(
             f"node {node} does not exist on any design of the grid (contact junctions 1..k, "
             f"k = n_crossbeams <= {max(ks)})"
         )
-    items = [(d, node, force, elems_per_segment) for d in designs]
+    items = [(d, node, force, elems_per_segment, model) for d in designs]
     results = []
     if executor is None:
         for n, it in enumerate(items, 1):
