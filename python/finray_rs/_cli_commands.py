@@ -39,19 +39,29 @@ def solve_command(args: Namespace) -> int:
             return error(hint.replace("--no-plot", "leave out --figure"))
     try:
         scene = load_scene(args.scene)
-        results = solve_scene(scene)
+        results = solve_scene(scene, model=args.model)
     except FinrayError as exc:
         return error(str(exc))
     except OSError as exc:
         return error(f"cannot read {args.scene}: {exc}")
+    from .accuracy_tables import cell
+
     print(scene.title)
     for res in results:
-        err = "" if res["estimated_error"] is None else f", estimated error {res['estimated_error']:.1e}"
-        print(f"\n{res['name']}: {res['finger']}{err}")
+        rel, target = res["estimated_error"], res["target"]
+        print(f"\n{res['name']} ({res['model']} model): {res['finger']}")
+        if rel is not None:
+            flag = "" if rel <= target else " ! above the target"
+            print(f"  estimated error {rel:.1e} of the largest reported |d| per case (target {target:g}{flag}); "
+                  "± = that bound in mm")
         for case in res["cases"]:
+            scale = max(case["displacement_m"])
+            tol = target * scale
+            e = rel * scale
             print(f"  load {case['load']} ({case['iterations']} Newton iterations)")
             for node, (u, w), d in zip(case["nodes"], case["uw_m"], case["displacement_m"]):
-                print(f"    node {node}: u = {u * 1e3:+9.4f} mm  w = {w * 1e3:+9.4f} mm  |d| = {d * 1e3:8.4f} mm")
+                print(f"    node {node}: u = {cell(u, e, tol, decimals=4):>17} mm  w = {cell(w, e, tol, decimals=4):>17} mm"
+                      f"  |d| = {cell(d, e, tol, decimals=4):>17} mm")
         if "contact" in res:
             c = res["contact"]
             print("  objects pressed (frictionless): force each object exerts on the finger")

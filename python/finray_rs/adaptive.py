@@ -21,7 +21,6 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .errors import OptionsError
-from .finray import FinRay
 
 __all__ = ["AdaptiveMesh", "adapt_segments", "adapt_finray", "output_error"]
 
@@ -122,6 +121,7 @@ def adapt_finray(
     *,
     outputs: Sequence[int] | None = None,
     solve_options: dict | None = None,
+    model: str = "paper",
     **kw,
 ) -> AdaptiveMesh:
     """Adaptive per-segment mesh of a Fin-Ray finger for the given load cases.
@@ -132,8 +132,10 @@ def adapt_finray(
             ``finger -> list of (n, 3) load arrays`` (any loads, e.g. at the tip).
         target: relative error of the junction displacements (module docstring).
         outputs: junction indices whose (u, w) are the outputs (default 1..k).
-    Returns an :class:`AdaptiveMesh`; build the finger with ``FinRay(**params,
-    segment_elems=result.counts)``.
+        model: "paper" (:class:`FinRay`) or "joint" (:class:`finray_rs.JointFinRay`, whose
+            counts are the flexible elements between the rigid zones).
+    Returns an :class:`AdaptiveMesh`; build the finger with
+    ``finray_rs.joints.build_finger(model, params, segment_elems=result.counts)``.
     """
     k = int(params.get("n_crossbeams", 4))
     outs = list(outputs) if outputs is not None else list(range(1, k + 1))
@@ -144,8 +146,10 @@ def adapt_finray(
             return loads(finger)
         return [finger.point_load(i, force) for i, force in loads]
 
+    from .joints import build_finger
+
     def evaluate(counts):
-        finger = FinRay(**params, segment_elems=counts)
+        finger = build_finger(model, params, segment_elems=counts)
         res = []
         for arr in load_arrays(finger):
             sol = finger.model.solve(arr, **opts)

@@ -12,6 +12,7 @@ Format (SI units; angles in degrees, keys ending in ``_deg``)::
     inclination_deg = 0.0
     connection = "rigid"        # or "simple"
     elems_per_segment = 4       # omit and give [accuracy] to let the solver choose per segment
+    model = "joint"             # beam model: "joint" (validated; default without [[objects]]) or "paper"
     E = 2e7                     # scalar, or a table {contact = , back = , ribs = }
     b = 0.020
     h = 0.001
@@ -64,7 +65,7 @@ __all__ = ["SceneError", "Scene", "FingerSpec", "LoadCase", "load_scene", "parse
 
 _FINGER_KEYS = {
     "name", "height", "width", "top_angle_deg", "n_crossbeams", "inclination_deg", "connection",
-    "elems_per_segment", "E", "b", "h",
+    "elems_per_segment", "E", "b", "h", "model",
 }
 _MEMBER_KEYS = {"contact", "back", "ribs"}
 _SOLVER_KEYS = {"increments", "adaptive", "tol", "tol_disp", "max_iter", "min_step", "max_jump"}
@@ -86,6 +87,7 @@ class FingerSpec:
     name: str
     params: dict
     elems_per_segment: int | None
+    model: str | None = None
 
 
 @dataclass(frozen=True)
@@ -229,7 +231,10 @@ def _finger(table: Any, where: str, index: int) -> FingerSpec:
     name = t.get("name", f"finger {index + 1}")
     if not isinstance(name, str):
         _fail(f"{where}.name", f"expected a string, got {name!r}")
-    return FingerSpec(name=name, params=params, elems_per_segment=eps)
+    model = t.get("model")
+    if model is not None and model not in ("joint", "paper"):
+        _fail(f"{where}.model", f'must be "joint" or "paper", got {model!r}')
+    return FingerSpec(name=name, params=params, elems_per_segment=eps, model=model)
 
 
 def _load(table: Any, where: str) -> LoadCase:
@@ -429,9 +434,11 @@ def _load_array(finger: FinRay, case: LoadCase) -> np.ndarray:
     return loads
 
 
-def _solve_finger(spec: FingerSpec, eps, scene: Scene, report_nodes: list[int]):
+def _solve_finger(spec: FingerSpec, eps, scene: Scene, report_nodes: list[int], model: str):
+    from .joints import build_finger
+
     mesh = {"segment_elems": eps} if isinstance(eps, list) else {"elems_per_segment": eps}
-    finger = FinRay(**spec.params, **mesh)
+    finger = build_finger(model, spec.params, **mesh)
     cases = []
     for case in scene.loads:
         sol = finger.model.solve(_load_array(finger, case), **scene.solver)
@@ -440,15 +447,17 @@ def _solve_finger(spec: FingerSpec, eps, scene: Scene, report_nodes: list[int]):
     return finger, cases
 
 
-def solve_scene(scene: Scene) -> list[dict]:
+def solve_scene(scene: Scene, model: str | None = None) -> list[dict]:
     """Solve every finger of a scene under every load case.
 
     With an accuracy target, the mesh is chosen per segment by :func:`finray_rs.adaptive.adapt_finray`
     (coarse where members barely bend, fine where they bend hard) so that the estimated relative
-    error of the reported junction displacements is below the target.
+    error of the reported junction displacements is below the target. On a fixed
+    ``elems_per_segment`` the error is estimated by solving once more on twice the elements
+    (4/3 of the change, Richardson). ``model`` ("joint" | "paper") overrides every finger's.
 
-    Returns one dict per finger: name, elems_per_segment, estimated_error (None without a
-    target), the mesh (``nodes_m`` (n, 2) [m], ``elements`` (m, 2)), and ``cases``: per load
+    Returns one dict per finger: name, model, elems_per_segment, estimated_error (relative to
+    the largest reported displacement of each case; its target in ``target``), the mesh (``nodes_m`` (n, 2) [m], ``elements`` (m, 2)), and ``cases``: per load
     case the label, the reported junctions, their (u, w) [m] and magnitudes, Newton iterations
     and factorizations, the full final ``state`` (n, 3) (u [m], w [m], theta [rad]) and the
     ``reactions`` (n, 3) [N, N m].
@@ -461,6 +470,9 @@ def solve_scene(scene: Scene) -> list[dict]:
             if i > k + 1:
                 raise SceneError(f"output.nodes: junction {i} does not exist on {spec.name} ({k} ribs)")
         estimate = None
+        # the validated joint model by default; with [[objects]] the plain one (contact is
+        # developed on it, and its Newton does not converge on the joint model's rigid zones)
+        use = model or spec.model or ("paper" if scene.objects else "joint")
         if scene.accuracy is None:
             eps = spec.elems_per_segment
         else:
@@ -475,17 +487,25 @@ def solve_scene(scene: Scene) -> list[dict]:
                 scene.accuracy,
                 outputs=report_nodes,
                 solve_options=scene.solver,
+                model=use,
             )
             eps, estimate = adapted.counts, adapted.estimated_error
-        finger, cases = _solve_finger(spec, eps, scene, report_nodes)
+        finger, cases = _solve_finger(spec, eps, scene, report_nodes, use)
+        if estimate is None and cases:  # a fixed mesh: 4/3 of the change on doubling it
+            from .adaptive import output_error
+
+            _, fine = _solve_finger(spec, 2 * eps, scene, report_nodes, use)
+            estimate = 4.0 / 3.0 * output_error([c[2] for c in cases], [c[2] for c in fine])
         contact_result = _solve_contact(finger, scene) if scene.objects else None
         results.append(
             {
                 "name": spec.name,
+                "model": use,
                 "finger": repr(finger),
                 "elems_per_segment": eps if isinstance(eps, int) else None,
                 "segment_elems": eps if isinstance(eps, list) else None,
                 "estimated_error": estimate,
+                "target": scene.accuracy if scene.accuracy is not None else _default_target(),
                 "nodes_m": finger.nodes.tolist(),
                 "elements": finger.elements.tolist(),
                 "cases": [
@@ -505,6 +525,12 @@ def solve_scene(scene: Scene) -> list[dict]:
             }
         )
     return results
+
+
+def _default_target() -> float:
+    from .accuracy import DISPLACEMENT_TARGET
+
+    return DISPLACEMENT_TARGET
 
 
 def _solve_contact(finger: FinRay, scene: Scene) -> dict:
