@@ -169,30 +169,42 @@ def test_finger_description_units():
 
 # ---------------------------------------------------------------- the command line
 
-SMALL = ["--crossbeams", "2", "--elems", "2", "--forces", "0.2,0.4"]
+SMALL = ["--crossbeams", "2", "--elems", "2", "--forces", "0.2,0.4", "--no-allowable"]
+
+
+def _cells(text: str) -> dict[str, list[str]]:
+    """Label -> cell strings of a table whose cells are "value ± error" (split on 2+ spaces)."""
+    out = {}
+    for line in text.splitlines():
+        m = re.match(r"^(node \d+|finger)\s{2,}(.*)$", line)
+        if m:
+            out[m.group(1)] = re.split(r"\s{2,}", m.group(2).strip())
+    return out
 
 
 @needs_lib
 def test_cli_small_case_prints_tables_and_writes_png(tmp_path, capsys):
     from finray_rs.cli import main
+    from finray_rs.joints import build_finger
 
     assert main(SMALL + ["--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     mag_text = out.split("displacement magnitude", 1)[1].split("displacement (u, w)", 1)[0]
-    rows = _table_rows(mag_text)
-    assert sorted(rows) == ["mean", "node 1", "node 2"]
-    assert all(len(v) == 4 for k, v in rows.items() if k != "mean")  # 2 forces + mean + SD
+    rows = _cells(mag_text)
+    assert sorted(rows) == ["node 1", "node 2"]
     header = next(ln for ln in mag_text.splitlines() if ln.startswith("node "))
-    assert re.split(r"\s{2,}", header.strip()) == ["node", "0.2 N", "0.4 N", "mean", "SD"]
+    assert re.split(r"\s{2,}", header.strip()) == ["node", "0.2 N joint", "0.2 N paper", "0.4 N joint", "0.4 N paper"]
     assert "N.A." not in out
-    assert "total solve time" in out
+    # a fixed mesh of 2 elements per segment: no estimate (2 is not a multiple of 4), marked
+    assert all(c.endswith("± ? !") for r in rows.values() for c in r)
 
-    # the printed magnitudes are the library's |d| at the loaded node, in mm
-    fr = finray_rs.FinRay(n_crossbeams=2, elems_per_segment=2)
-    for i in (1, 2):
-        for j, force in enumerate((0.2, 0.4)):
-            d = fr.solve(i, force).displacements[fr.node(i), :2]
-            assert rows[f"node {i}"][j] == f"{math.hypot(d[0], d[1]) * 1000:.3f}"
+    # the printed magnitudes are each model's |d| at the loaded node, in mm
+    for col, model in ((0, "joint"), (1, "paper")):
+        fr = build_finger(model, {"n_crossbeams": 2}, elems_per_segment=2)
+        for i in (1, 2):
+            for j, force in enumerate((0.2, 0.4)):
+                d = fr.solve(i, force).displacements[fr.node(i), :2]
+                assert rows[f"node {i}"][2 * j + col].split()[0] == f"{math.hypot(d[0], d[1]) * 1000:.3f}"
 
     png = tmp_path / "finray_deformed.png"
     assert str(png) in out
@@ -209,7 +221,8 @@ def test_cli_no_plot_and_csv(tmp_path, capsys):
     assert main(SMALL + ["--out", str(tmp_path), "--no-plot", "--csv", str(csv_path)]) == 0
     assert not (tmp_path / "finray_deformed.png").exists()
     rec = list(csv.DictReader(csv_path.open(encoding="utf-8")))
-    assert len(rec) == 4 and all(r["status"] == "ok" for r in rec)
+    assert len(rec) == 8 and all(r["status"] == "ok" for r in rec)  # 2 models x 2 nodes x 2 forces
+    assert {r["model"] for r in rec} == {"joint", "paper"}
     assert all(float(r["d_mm"]) > 0 for r in rec)
 
 
@@ -252,13 +265,14 @@ def test_cli_bad_values_are_usage_errors(argv, capsys):
 @needs_lib
 def test_convergence_error_is_shown_as_not_available(tmp_path, capsys, monkeypatch):
     """A solve raising ConvergenceError becomes an N.A. cell with a footnote, not a crash."""
+    import finray_rs.study as study
     from finray_rs.cli import main
 
-    real = finray_rs.FinRay
+    real = study.build_finger
 
     class OneCellFails:
-        def __init__(self, **kw):
-            self._fr = real(**kw)
+        def __init__(self, finger):
+            self._fr = finger
 
         def __getattr__(self, name):
             return getattr(self._fr, name)
@@ -271,12 +285,11 @@ def test_convergence_error_is_shown_as_not_available(tmp_path, capsys, monkeypat
                 raise err
             return self._fr.solve(node, force, **opts)
 
-    monkeypatch.setattr(finray_rs, "FinRay", OneCellFails)
+    monkeypatch.setattr(study, "build_finger", lambda *a, **k: OneCellFails(real(*a, **k)))
     assert main(SMALL + ["--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    rows = _table_rows(out.split("displacement (u, w)", 1)[0])
-    assert rows["node 2"][1] == "N.A."
-    assert rows["node 2"][2] == rows["node 2"][0]  # mean over the one converged force
-    assert rows["node 2"][3] == "0.000"
-    assert "node 2, 0.4 N: ConvergenceError" in out
+    rows = _cells(out.split("displacement (u, w)", 1)[0].split("displacement magnitude", 1)[1])
+    assert rows["node 2"][2] == rows["node 2"][3] == "N.A."  # 0.4 N, both models
+    assert rows["node 2"][0] != "N.A."
+    assert "N.A. (joint): node 2, 0.4 N: no converged solution" in out
     assert (tmp_path / "finray_deformed.png").read_bytes()[:8] == PNG_MAGIC

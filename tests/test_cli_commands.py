@@ -4,6 +4,7 @@ integers, study names, the optimizer's default bound, the progress bar and missi
 from __future__ import annotations
 
 import io
+import re
 import subprocess
 import sys
 
@@ -107,8 +108,10 @@ def test_the_main_job_without_a_subcommand_equals_run(tmp_path):
     small = ["-k", "2", "--elems", "1", "--forces", "0.2", "--no-plot"]
     a, b = _run(*small), _run("run", *small)
     assert a.returncode == b.returncode == 0
-    strip = [ln for ln in a.stdout.splitlines() if not ln.startswith("total solve time")]
-    assert strip == [ln for ln in b.stdout.splitlines() if not ln.startswith("total solve time")]
+    def strip(text):  # wall times differ between the runs
+        return [re.sub(r"\d+\.\d s", "t s", ln) for ln in text.splitlines()]
+
+    assert strip(a.stdout) == strip(b.stdout)
 
 
 class _Stream(io.StringIO):
@@ -172,4 +175,4 @@ def test_run_options_count_before_and_after_the_subcommand(argv):
     from finray_rs._cli_args import build_parser
 
     args = build_parser().parse_args(argv)
-    assert (args.command, args.crossbeams, args.no_plot, args.elems) == ("run", 3, True, 4)
+    assert (args.command, args.crossbeams, args.no_plot, args.elems, args.model) == ("run", 3, True, None, "joint")

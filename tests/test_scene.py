@@ -17,7 +17,7 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 def base_scene(**over):
     d = {
         "title": "t",
-        "finger": {"n_crossbeams": 4, "elems_per_segment": 4},
+        "finger": {"n_crossbeams": 4, "elems_per_segment": 4, "model": "paper"},
         "loads": [{"node": 2, "force": [0.8, 0.0]}],
     }
     d.update(over)
@@ -77,7 +77,7 @@ def test_a_load_at_a_junction_the_finger_lacks_is_an_error():
 
 def test_accuracy_target_is_met_against_a_converged_mesh():
     target = 2e-3
-    scene = parse_scene(base_scene(finger={"n_crossbeams": 3}, accuracy={"target": target}))
+    scene = parse_scene(base_scene(finger={"n_crossbeams": 3, "model": "paper"}, accuracy={"target": target}))
     res = solve_scene(scene)[0]
     assert res["estimated_error"] < target
     # Converged reference: 64 elements per segment (change per doubling ~1e-6 there).

@@ -256,9 +256,11 @@ def run_command(args) -> int:
         short += f", top angle {args.top_angle:g} deg"
     print(f"{short}: displacement magnitude |d| at the loaded node [mm], {' | '.join(models)}")
     print(side_by_side_displacements(results, args.forces))
-    fails = sorted(set().union(*(r["failures"] for r in results.values())))
-    for key in fails:
-        print(f"N.A.: node {key.split(',')[0]}: no converged solution at that force")
+    for m in models:
+        for key in sorted(results[m]["failures"]):
+            i, fj = key.split(",")
+            print(f"N.A. ({m}): node {i}, {force_label(args.forces[int(fj)])}: no converged solution "
+                  "(the solver stopped before the full force)")
     print()
     primary = results[models[0]]
     print(f"{short}: displacement (u, w) of the loaded node [mm], {models[0]} model")
