@@ -1,0 +1,151 @@
+"""Accuracy targets (finray_rs.accuracy): the Richardson estimate against closed forms and a much
+finer mesh, and the commands print no number whose estimated error exceeds its target."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pytest
+
+import finray_rs as fr
+from finray_rs.accuracy import Estimate, converge, format_estimate, richardson_error
+from finray_rs.joints import build_finger
+from finray_rs.study import evaluate_design_accurate
+
+
+def test_richardson_is_exact_on_a_pure_h2_sequence():
+    # v(n) = L + C / n^2: the error of v(16) is C / 256 exactly
+    L, C = 1.7, 3.0
+    v = [L + C / n**2 for n in (4, 8, 16)]
+    assert richardson_error(v[1] - v[0], v[2] - v[1]) == pytest.approx(C / 256, rel=1e-12)
+
+
+def test_an_accidentally_small_last_difference_does_not_shrink_the_estimate():
+    # the last change is 0 (two error sources cancel), the previous one was 0.1: the estimate
+    # keeps the h² rate of the previous difference instead of claiming 0
+    assert richardson_error(0.1, 0.0) == pytest.approx(0.1 / 12)
+
+
+def test_slower_than_h2_uses_the_observed_rate_and_no_contraction_is_not_converged():
+    # first order: differences halve, the tail equals the last difference
+    assert richardson_error(0.2, 0.1) == pytest.approx(0.1)
+    assert math.isinf(richardson_error(0.1, 0.1))
+    assert richardson_error(1e-9, 1e-9, tolerance=1e-6) == pytest.approx(2e-9)  # settled at its floor
+
+
+def test_converge_stops_at_the_first_mesh_meeting_every_tolerance():
+    seen = []
+
+    def evaluate(n):
+        seen.append(n)
+        return {"x": 2.0 + 1.0 / n**2}, None
+
+    res = converge(evaluate, lambda key, vals: 1e-3)  # 1/32² < 1e-3 < 1/16²
+    assert res.met and seen == res.levels == [4, 8, 16, 32]
+    assert res.estimates["x"].error <= 1e-3
+    # the true error of the reported value is within the estimate (pure h²: equal)
+    assert abs(res.estimates["x"].value - 2.0) == pytest.approx(res.estimates["x"].error, rel=1e-9)
+
+
+def test_format_marks_a_missed_target():
+    assert format_estimate(Estimate(1.6241, 0.0021, 0.008), unit="N") == "1.624 ± 0.002 N"
+    assert format_estimate(Estimate(1.6241, 0.02, 0.008)).endswith("!")
+    assert format_estimate(Estimate(11.12, 1.3e-5, 1e-3)) == "11.120 ± 1e-05"
+
+
+def test_the_estimate_is_honest_against_a_much_finer_mesh():
+    """The default finger, paper model, 0.8 N: every reported |d| and the allowable force at
+    C4 (a limit point) against 128 elements per segment (4x finer than the chosen mesh)."""
+    res = evaluate_design_accurate({}, (0.8,), model="paper", allowable=False)
+    assert res["targets_met"]
+    n = res["mesh"]["elems_per_segment"]
+    ref = build_finger("paper", {}, elems_per_segment=128)
+    for i in range(1, 5):
+        d_ref = ref.solve(i, 0.8).displacement(ref.node(i))
+        err = abs(res["displacement"][i][0] - d_ref)
+        est = res["errors"]["displacement"][i][0]
+        assert err <= 1e-3 * d_ref  # the target is met
+        assert err <= 2 * est + 1e-6 * d_ref, (i, n, err, est)  # and the estimate is honest
+
+    # the allowable force at C4 on the 4, 8, 16, 32 sequence against 128 elements per segment
+    def evaluate(m):
+        a = build_finger("paper", {}, elems_per_segment=m).max_allowable_force(4)
+        return {"F": (a.force, a.kind)}, a
+
+    conv = converge(evaluate, lambda key, vals: 5e-3 * vals[key][0] if isinstance(vals[key], tuple) else
+                    5e-3 * vals[key])
+    F_ref = build_finger("paper", {}, elems_per_segment=128).max_allowable_force(4).force
+    est = conv.estimates["F"]
+    assert conv.met and abs(est.value - F_ref) <= 5e-3 * F_ref
+    assert 0.5 * est.error <= abs(est.value - F_ref) <= 1.5 * est.error, (est, F_ref)
+    # the 4-element mesh of the old main job was > 10 % high, in the unsafe direction
+    assert build_finger("paper", {}, elems_per_segment=4).max_allowable_force(4).force > 1.1 * F_ref
+
+
+_PM = re.compile(r"(-?\d+\.\d+) ± (\d+\.\d+|\de[-+]\d+|\?)( !)?")
+
+
+def _numbers(text: str):
+    """(line, value, error, flagged) of every "value ± error" on the lines of ``text``."""
+    for line in text.splitlines():
+        for m in _PM.finditer(line):
+            err = math.inf if m.group(2) == "?" else float(m.group(2))
+            yield line, float(m.group(1)), err, bool(m.group(3))
+
+
+def test_the_main_job_prints_no_number_above_its_target(capsys):
+    from finray_rs.cli import main
+
+    assert main(["--forces", "0.8", "--no-plot"]) == 0
+    out = capsys.readouterr().out
+    disp = out.split("displacement magnitude", 1)[1].split("maximum allowable force", 1)[0]
+    allow = out.split("maximum allowable force [N]", 1)[1].split("total time", 1)[0]
+    nums = list(_numbers(disp))
+    assert len(nums) == 4 * 2 + 4 * 2  # |d| of 4 nodes x 2 models, (u, w) of 4 nodes
+    for line, v, e, flagged in nums:
+        assert not flagged, line
+    # |d| within 0.1 % of itself: the printed error meets the target it claims
+    for line, v, e, flagged in list(_numbers(disp.split("displacement (u, w)")[0])):
+        assert e <= 1e-3 * abs(v) + 5e-4, line  # + half a unit of the last printed digit
+    forces = list(_numbers(allow))
+    assert len(forces) == 5 * 2
+    for line, v, e, flagged in forces:
+        if flagged:  # only a node's self-contact force may miss (first order, docs/accuracy.md)
+            assert "self-contact" in line and not line.startswith("finger"), line
+        else:
+            assert e <= 5e-3 * v + 5e-4, line
+    finger = next(ln for ln in allow.splitlines() if ln.startswith("finger"))
+    assert "!" not in finger
+    # the finger's allowable force of the paper's model: the converged 1.6235 N within the error
+    paper = list(_numbers(finger))[1]
+    assert abs(paper[1] - 1.6235) <= paper[2] + 5e-4
+
+
+def test_joint_model_is_first_class():
+    j = fr.JointFinRay(elems_per_segment=8)
+    assert repr(j).startswith("JointFinRay(") and "rigid_zones=0.4" in repr(j)
+    a = j.max_allowable_force(4)
+    assert a.kind == "limit" and 1.5 < a.force < 1.8
+    sols = j.solve_many([(2, 0.8), (4, 0.4)])
+    assert (sols[0].states == j.solve(2, 0.8).states).all()
+    assert (fr.solve_designs([j], 2, 0.8)[0].states == sols[0].states).all()
+    same = fr.JointFinRay(segment_elems=[8] * 14)
+    assert (same.solve(2, 0.8).states == sols[0].states).all()
+    with pytest.raises(fr.ModelError, match="segment_elems"):
+        fr.JointFinRay(segment_elems=[8] * 3)
+    with pytest.raises(fr.ModelError, match="model"):
+        build_finger("continuum", {})
+
+
+def test_scene_files_take_the_model(tmp_path):
+    from finray_rs.scene import parse_scene, solve_scene
+
+    scene = {"title": "t", "finger": {"n_crossbeams": 2, "elems_per_segment": 4, "model": "joint"},
+             "loads": [{"node": 1, "force": [0.4, 0.0]}]}
+    res = solve_scene(parse_scene(scene))[0]
+    j = fr.JointFinRay(n_crossbeams=2, elems_per_segment=4)
+    assert res["model"] == "joint" and res["cases"][0]["uw_m"][0] == list(j.solve(1, 0.4).displacements[j.node(1), :2])
+    assert res["estimated_error"] is not None
+    with pytest.raises(fr.SceneError, match="model"):
+        parse_scene({**scene, "finger": {**scene["finger"], "model": "beam"}})
