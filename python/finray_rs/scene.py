@@ -489,9 +489,9 @@ def solve_scene(scene: Scene, model: str | None = None) -> list[dict]:
                 solve_options=scene.solver,
                 model=use,
             )
-            eps, estimate = adapted.counts, adapted.estimated_error
+            eps, estimate = adapted.counts, adapted.estimated_error  # type: ignore[assignment]
         finger, cases = _solve_finger(spec, eps, scene, report_nodes, use)
-        if estimate is None and cases:  # a fixed mesh: 4/3 of the change on doubling it
+        if estimate is None and cases and isinstance(eps, int):  # a fixed mesh: 4/3 of the change on doubling it
             from .adaptive import output_error
 
             _, fine = _solve_finger(spec, 2 * eps, scene, report_nodes, use)
