@@ -65,3 +65,30 @@ def test_bad_targets_are_option_errors():
         fr.FinRay(segment_elems=[1, 2])  # needs 3k + 2 = 14 entries
     with pytest.raises(fr.ModelError):
         fr.FinRay(segment_elems=[0] * 14)
+
+
+def test_adaptive_critical_load_meets_its_target_with_fewer_elements_than_uniform():
+    """The maximum allowable force at C4 (a limit point) chosen per segment for 0.5 %, against
+    a uniform mesh of 128 elements per segment (error there ~1e-5 relative)."""
+    res = adapt_finray({}, [], 1e-3, allowable=[4], force_target=5e-3, outputs=[4])
+    F = res.outputs[-1][0, 0]
+    F_ref = fr.FinRay(elems_per_segment=128).max_allowable_force(4).force
+    err = abs(F - F_ref) / F_ref
+    assert err < 5e-3
+    # estimated_error is on the scale of ``target`` (1e-3): the force's own estimate is 5x it
+    est_F = res.estimated_error * 5e-3 / 1e-3
+    assert 0.5 * err <= est_F <= 5e-3 / 2, (err, est_F)  # honest, and below target / safety
+    # the coarsest uniform mesh as accurate (16: 0.6 % off, 32: 0.15 %) has far more elements
+    for n in (4, 8, 16, 32, 64):
+        if abs(fr.FinRay(elems_per_segment=n).max_allowable_force(4).force - F_ref) <= err * F_ref:
+            break
+    assert sum(res.counts) < 14 * n, (res.counts, n)
+    # the refined segments are those the buckling mode bends, not the loaded contact side
+    assert max(res.counts[:5]) < max(res.counts[5:])
+
+
+def test_per_case_targets_are_checked():
+    with pytest.raises(fr.OptionsError, match="targets"):
+        adapt_segments(lambda c: [np.ones((1, 2)) * (1 + 1 / c[0] ** 2)], 1, 1e-3, targets=[1e-3, 1e-3])
+    with pytest.raises(fr.OptionsError):
+        adapt_segments(lambda c: [np.zeros((1, 2))], 1, 1e-3, targets=[0.7])

@@ -10,6 +10,14 @@ every segment is doubled at once (Richardson) — is below half the target (a sa
 
 Error measure: for each load case, max over the output nodes of |d − d_ref| divided by the
 largest output displacement of that case (so a node that barely moves does not dominate).
+
+Critical loads: :func:`adapt_finray` with ``allowable=[i, ...]`` adds the maximum allowable
+force at each Ci as an output (a (1, 2) array (F, 0), so its error is relative to F) with its
+own target (0.5 % by default). A critical load converges as h² too, and doubling a segment
+changes it by about 3/4 of that segment's share, so the same marking refines the segments
+that carry the buckling mode (the ribs and side segments that bend in it), not the ones that
+only carry the load. Each case may have its own target (``targets``); the estimate is then
+the largest ratio error / target (a number <= 1 / safety on return).
 """
 
 from __future__ import annotations
@@ -22,16 +30,31 @@ import numpy as np
 
 from .errors import OptionsError
 
-__all__ = ["AdaptiveMesh", "adapt_segments", "adapt_finray", "output_error"]
+__all__ = ["AdaptiveMesh", "adapt_segments", "adapt_finray", "output_error", "output_errors"]
+
+
+def output_errors(outputs: Sequence[np.ndarray], reference: Sequence[np.ndarray]) -> list[float]:
+    """Per case: the relative error of an output array (each (n_out, 2) [m], or (1, 2) (F, 0)
+    [N] for a critical load) against a reference: max |o − r| over its rows / max |r|. Two
+    infinite critical loads (none found on either mesh) agree: error 0."""
+    errs = []
+    for o, r in zip(outputs, reference):
+        o, r = np.asarray(o, dtype=float), np.asarray(r, dtype=float)
+        if np.array_equal(o, r):
+            errs.append(0.0)
+            continue
+        if not (np.all(np.isfinite(o)) and np.all(np.isfinite(r))):
+            errs.append(float("inf"))
+            continue
+        scale = float(np.max(np.linalg.norm(r, axis=1)))
+        errs.append(float(np.max(np.linalg.norm(o - r, axis=1))) / max(scale, 1e-300))
+    return errs
 
 
 def output_error(outputs: Sequence[np.ndarray], reference: Sequence[np.ndarray]) -> float:
-    """Relative error of per-case output arrays (each (n_out, 2) [m]) against a reference."""
-    errs = []
-    for o, r in zip(outputs, reference):
-        scale = float(np.max(np.linalg.norm(r, axis=1)))
-        errs.append(float(np.max(np.linalg.norm(np.asarray(o) - r, axis=1))) / max(scale, 1e-300))
-    return max(errs)
+    """Relative error of per-case output arrays (each (n_out, 2) [m]) against a reference:
+    the largest of :func:`output_errors`."""
+    return max(output_errors(outputs, reference))
 
 
 @dataclass
@@ -62,6 +85,7 @@ def adapt_segments(
     max_rounds: int = 60,
     safety: float = 2.0,
     marking: float = 0.7,
+    targets: Sequence[float] | None = None,
 ) -> AdaptiveMesh:
     """Refine per-segment element counts until the estimated output error is below ``target``.
 
@@ -75,9 +99,25 @@ def adapt_segments(
         start: initial elements per segment. One or two elements are not yet in the h² regime
             (doubling them can change the outputs far less than the true error), so the
             estimates are trusted only from 4 on.
+        targets: optional per-case targets (one per array ``evaluate`` returns), e.g. 1e-3 for
+            displacements and 5e-3 for critical loads; ``target`` is then the common scale of
+            the returned estimate (estimated_error = target times the largest ratio of a
+            case's error to its target).
     """
     if not (0 < target < 0.5):
         raise OptionsError(f"target must be in (0, 0.5), got {target}")
+    if targets is not None:
+        tl = [float(t) for t in targets]
+        if not all(0 < t < 0.5 for t in tl):
+            raise OptionsError(f"every target must be in (0, 0.5), got {tl}")
+
+        def measure(a, b):
+            errs = output_errors(a, b)
+            if len(errs) != len(tl):
+                raise OptionsError(f"{len(tl)} targets for {len(errs)} output cases")
+            return target * max(e / t for e, t in zip(errs, tl))
+    else:
+        measure = output_error
     t0 = time.perf_counter()
     counts = [int(start)] * n_segments
     base = evaluate(counts)
@@ -88,11 +128,11 @@ def adapt_segments(
         for s in range(n_segments):
             trial = list(counts)
             trial[s] *= 2
-            shares.append(4.0 / 3.0 * output_error(base, evaluate(trial)))
+            shares.append(4.0 / 3.0 * measure(base, evaluate(trial)))
             n_eval += 1
         # The stopping test uses the change from doubling every segment at once (Richardson:
         # the current error is about 4/3 of it), which does not assume the shares add up.
-        total = 4.0 / 3.0 * output_error(base, evaluate([2 * c for c in counts]))
+        total = 4.0 / 3.0 * measure(base, evaluate([2 * c for c in counts]))
         n_eval += 1
         history.append((list(counts), total))
         if total * safety < target:
@@ -122,6 +162,8 @@ def adapt_finray(
     outputs: Sequence[int] | None = None,
     solve_options: dict | None = None,
     model: str = "paper",
+    allowable: Sequence[int] | None = None,
+    force_target: float = 5e-3,
     **kw,
 ) -> AdaptiveMesh:
     """Adaptive per-segment mesh of a Fin-Ray finger for the given load cases.
@@ -134,6 +176,8 @@ def adapt_finray(
         outputs: junction indices whose (u, w) are the outputs (default 1..k).
         model: "paper" (:class:`FinRay`) or "joint" (:class:`finray_rs.JointFinRay`, whose
             counts are the flexible elements between the rigid zones).
+        allowable: contact junctions whose maximum allowable force [N] is an output too
+            (one (1, 2) case (F, 0) each, after the load cases), with ``force_target``.
     Returns an :class:`AdaptiveMesh`; build the finger with
     ``finray_rs.joints.build_finger(model, params, segment_elems=result.counts)``.
     """
@@ -148,12 +192,19 @@ def adapt_finray(
 
     from .joints import build_finger
 
+    crit = list(allowable or [])
+
     def evaluate(counts):
         finger = build_finger(model, params, segment_elems=counts)
         res = []
         for arr in load_arrays(finger):
             sol = finger.model.solve(arr, **opts)
             res.append(np.array([sol.displacements[finger.node(j), :2] for j in outs]))
+        for i in crit:
+            res.append(np.array([[finger.max_allowable_force(i).force, 0.0]]))
         return res
 
+    if crit:
+        n_cases = len(loads(build_finger(model, params, elems_per_segment=1))) if callable(loads) else len(loads)
+        kw.setdefault("targets", [target] * n_cases + [float(force_target)] * len(crit))
     return adapt_segments(evaluate, 3 * k + 2, target, **kw)
