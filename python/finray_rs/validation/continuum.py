@@ -64,6 +64,7 @@ def solve_scene(
     substeps: int = 1,
     nodes=None,
     plane: str = "stress",
+    back: bool = False,
 ) -> dict:
     """Continuum displacements of one scene.
 
@@ -73,9 +74,11 @@ def solve_scene(
         forces: increasing forces [N]; substeps: Newton increments per force interval.
         nodes: the loaded nodes i (default 1..k).
         plane: "stress" (default) or "strain" (see :class:`.fem.ContinuumSolver`).
+        back: also read the back junctions B1..Bk (centerline points), after T.
 
     Returns a JSON-ready dict: ``cases[str(i)][j]`` is the list of (u, w) [m] at
-    C1..Ck, T under ``forces[j]`` at node i, plus mesh and timing data.
+    C1..Ck, T (and B1..Bk with ``back``) under ``forces[j]`` at node i, plus mesh and timing
+    data.
     """
     from .geometry import mesh_finger
 
@@ -99,6 +102,8 @@ def solve_scene(
     k = finger.n_crossbeams
     ys = [float(finger.nodes[finger.node(i), 1]) for i in range(1, k + 2)]
     read_pts = [(0.0, y) for y in ys[:-1]] + [(0.0, finger.height)]
+    if back:
+        read_pts += [tuple(float(c) for c in finger.nodes[finger.back_junctions[j]]) for j in range(1, k + 1)]
     cases = {}
     iters = 0
     t0 = time.perf_counter()
