@@ -149,3 +149,55 @@ def test_scene_files_take_the_model(tmp_path):
     assert res["estimated_error"] is not None
     with pytest.raises(fr.SceneError, match="model"):
         parse_scene({**scene, "finger": {**scene["finger"], "model": "beam"}})
+
+
+def test_solve_prints_no_number_above_its_target(capsys):
+    from pathlib import Path
+
+    from finray_rs.cli import main
+
+    scene = Path(__file__).resolve().parent.parent / "examples" / "default_finger.toml"
+    assert main(["solve", str(scene)]) == 0
+    out = capsys.readouterr().out
+    assert "joint model" in out and "! above the target" not in out
+    rel = float(re.search(r"estimated error ([0-9.e+-]+) of the largest", out).group(1))
+    assert rel <= 1e-3
+    for block in out.split("  load ")[1:]:
+        nums = list(_numbers(block))
+        assert nums and not any(f for *_, f in nums)
+        largest = max(v for line, v, e, f in nums if "|d|" in line)
+        for line, v, e, flagged in nums:
+            assert e <= 1e-3 * largest + 5e-5, line  # the bound printed is the target-meeting one
+
+
+def test_study_prints_no_number_above_its_target(tmp_path, capsys):
+    from finray_rs.cli import main
+
+    assert main(["study", "--only", "inclination", "--forces", "0.8", "--no-plot", "--quiet",
+                 "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    rows = [ln for ln in out.splitlines() if ln.strip().startswith("inclination:")]
+    assert len(rows) == 3
+    for line in rows:
+        nums = list(_numbers(line))
+        assert len(nums) == 2 and not any(f for *_, f in nums), line  # |d| and the finger's force
+        (_, d, e_d, _), (_, F, e_F, _) = nums
+        assert e_d <= 1e-3 * d + 5e-4 and e_F <= 5e-3 * F + 5e-4, line
+    report = (tmp_path / "report.md").read_text()
+    cells = [m for m in _PM.finditer(report)]
+    assert cells
+    for m in cells:  # in the report only a node's self-contact force may be marked
+        if m.group(3):
+            tail = report[m.end():m.end() + 20]
+            assert "self-contact" in tail, report[m.start() - 40:m.end() + 40]
+
+
+def test_optimize_prints_no_number_above_its_target(tmp_path, capsys):
+    from finray_rs.cli import main
+
+    assert main(["optimize", "--quick", "--no-plot", "--quiet", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "optimize.md").read_text()
+    nums = list(_numbers(text))
+    assert len(nums) >= 4  # the optimum's two numbers and at least one front row
+    for line, v, e, flagged in nums:
+        assert not flagged, line

@@ -189,7 +189,9 @@ def test_finray_solve_writes_the_full_state_and_a_figure(tmp_path, capsys):
     state = np.array(case["state"])
     assert state.shape == (n, 3) and np.array(case["reactions"]).shape == (n, 3)
     # the reported junction displacements are rows of the full state
-    finger = fr.FinRay(segment_elems=res["segment_elems"]) if res["segment_elems"] else None
+    from finray_rs.joints import build_finger
+
+    finger = build_finger(res["model"], {}, segment_elems=res["segment_elems"]) if res["segment_elems"] else None
     if finger is not None:
         assert np.allclose(state[finger.node(2), :2], case["uw_m"][1])
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -52,8 +52,10 @@ def solve_command(args: Namespace) -> int:
         print(f"\n{res['name']} ({res['model']} model): {res['finger']}")
         if rel is not None:
             flag = "" if rel <= target else " ! above the target"
+            c = res["mesh_cost"]
             print(f"  estimated error {rel:.1e} of the largest reported |d| per case (target {target:g}{flag}); "
-                  "± = that bound in mm")
+                  f"± = that bound in mm; mesh chosen in {c['seconds']:.1f} s ({c['evaluations']} evaluations), "
+                  "one mesh for every load case")
         for case in res["cases"]:
             scale = max(case["displacement_m"])
             tol = target * scale

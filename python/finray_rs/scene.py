@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -457,7 +458,8 @@ def solve_scene(scene: Scene, model: str | None = None) -> list[dict]:
     (4/3 of the change, Richardson). ``model`` ("joint" | "paper") overrides every finger's.
 
     Returns one dict per finger: name, model, elems_per_segment, estimated_error (relative to
-    the largest reported displacement of each case; its target in ``target``), the mesh (``nodes_m`` (n, 2) [m], ``elements`` (m, 2)), and ``cases``: per load
+    the largest reported displacement of each case; its target in ``target``), ``mesh_cost``
+    (seconds and evaluations spent choosing the mesh or estimating its error), the mesh (``nodes_m`` (n, 2) [m], ``elements`` (m, 2)), and ``cases``: per load
     case the label, the reported junctions, their (u, w) [m] and magnitudes, Newton iterations
     and factorizations, the full final ``state`` (n, 3) (u [m], w [m], theta [rad]) and the
     ``reactions`` (n, 3) [N, N m].
@@ -490,11 +492,14 @@ def solve_scene(scene: Scene, model: str | None = None) -> list[dict]:
                 model=use,
             )
             eps, estimate = adapted.counts, adapted.estimated_error  # type: ignore[assignment]
+            cost = {"seconds": adapted.seconds, "evaluations": adapted.n_evaluations}
         finger, cases = _solve_finger(spec, eps, scene, report_nodes, use)
         if estimate is None and cases and isinstance(eps, int):  # a fixed mesh: 4/3 of the change on doubling it
             from .adaptive import output_error
 
+            t0 = time.perf_counter()
             _, fine = _solve_finger(spec, 2 * eps, scene, report_nodes, use)
+            cost = {"seconds": time.perf_counter() - t0, "evaluations": 1}
             estimate = 4.0 / 3.0 * output_error([c[2] for c in cases], [c[2] for c in fine])
         contact_result = _solve_contact(finger, scene) if scene.objects else None
         results.append(
@@ -506,6 +511,7 @@ def solve_scene(scene: Scene, model: str | None = None) -> list[dict]:
                 "segment_elems": eps if isinstance(eps, list) else None,
                 "estimated_error": estimate,
                 "target": scene.accuracy if scene.accuracy is not None else _default_target(),
+                "mesh_cost": cost,
                 "nodes_m": finger.nodes.tolist(),
                 "elements": finger.elements.tolist(),
                 "cases": [

@@ -5,6 +5,9 @@ Subcommands:
                 and write the JSON reference (default: the stored continuum_reference.json).
     report      the paper's error tables, beam model vs the stored continuum (Markdown).
     verify      verification numbers of the continuum solver (strip, elastica, mesh convergence).
+    points      the beam models against the continuum at every stored point (C1..Ck, T), per
+                scene, with the beam's and the continuum's own errors (Markdown).
+    convergence the continuum's own mesh convergence at every point (h/2, h/4, h/8) as JSON.
 """
 
 from __future__ import annotations
@@ -100,6 +103,57 @@ def _report(args) -> int:
     return 0
 
 
+def _points(args) -> int:
+    from .points import continuum_error_note, scene_tables
+    from .report import load_reference
+
+    ref = load_reference(args.reference) if args.reference else load_reference()
+    print("<!-- made by: python -m finray_rs.validation points > docs/validation_points.md -->")
+    print("# Validation at every point\n")
+    print("Signed error of |d| (%, + = beam too compliant) at every stored point C1..Ck and the tip T, "
+          "for each loaded node; a cell is the mean over the forces 0.2–0.8 N and, in brackets, the largest "
+          "|error| over them. Beam on 32 elements per segment (its own error estimated from 8, 16, 32). "
+          "Reference: the stored continuum (P2, h/4). The back junctions B1..Bk are not in the stored "
+          "reference.\n")
+    print(continuum_error_note() + "\n")
+    summary = []
+    for model in args.models:
+        print(f"## {model} model\n")
+        for name, scene in ref["scenes"].items():
+            lines, s = scene_tables(name, scene, model)
+            print("\n".join(lines) + "\n")
+            summary.append((model, name, s))
+    print("## Summary\n")
+    print("| model | scene | loaded junction mean / max % | other junctions mean / max % | tip mean / max % | beam mesh error % |")
+    print("|---|---|---|---|---|---|")
+    for model, name, s in summary:
+        print(f"| {model} | {name} | {s['loaded'][0]:.2f} / {s['loaded'][1]:.2f} | {s['other'][0]:.2f} / "
+              f"{s['other'][1]:.2f} | {s['tip'][0]:.2f} / {s['tip'][1]:.2f} | {s['beam_error']:.3f} |")
+    return 0
+
+
+def _convergence(args) -> int:
+    import math
+
+    from .convergence import continuum_convergence
+
+    res = continuum_convergence(args.scene, factors=tuple(args.factors), nodes=args.nodes)
+
+    def clean(o):
+        if isinstance(o, float) and not math.isfinite(o):
+            return None
+        if isinstance(o, dict):
+            return {k: clean(v) for k, v in o.items()}
+        if isinstance(o, list):
+            return [clean(v) for v in o]
+        return o
+
+    with open(args.out, "w", encoding="utf-8") as fh:
+        json.dump(clean(res), fh)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m finray_rs.validation", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -123,7 +177,19 @@ def main(argv=None) -> int:
     r.add_argument("--joints", action="store_true", help="JointFinRay with its defaults (rigid zones 0.4, Timoshenko)")
     r.add_argument("--summary-only", action="store_true", help="print only the per-scene summary")
     sub.add_parser("verify", help="verification numbers of the continuum solver (needs gmsh, a few minutes)")
+    pt = sub.add_parser("points", help="beam vs continuum at every stored point (Markdown)")
+    pt.add_argument("--reference", help="reference JSON (default: the stored one)")
+    pt.add_argument("--models", nargs="+", default=["joint", "paper"], choices=["joint", "paper"])
+    cv = sub.add_parser("convergence", help="the continuum's own convergence at every point (needs gmsh; long)")
+    cv.add_argument("--scene", default="default")
+    cv.add_argument("--factors", type=int, nargs=3, default=[2, 4, 8], help="sizes h / factor (default 2 4 8)")
+    cv.add_argument("--nodes", type=int, nargs="*", default=None, help="loaded nodes (default 1..k)")
+    cv.add_argument("--out", default=str(Path(__file__).with_name("continuum_convergence.json")))
     args = p.parse_args(argv)
+    if args.cmd == "points":
+        return _points(args)
+    if args.cmd == "convergence":
+        return _convergence(args)
     if args.cmd == "verify":
         from .verify import main as verify_main
 

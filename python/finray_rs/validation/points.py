@@ -1,0 +1,109 @@
+"""Beam models against the stored continuum at every stored point: C1..Ck and the tip T, for
+every loaded node and force (not only the loaded junction).
+
+Error of a point = (|d_beam(p)| − |d_cont(p)|) / |d_cont(p)|, signed, in % (+ = the beam is too
+compliant there), the paper's measure applied at every point. The beam side is solved on 8,
+16 and 32 elements per segment and its own discretization error is estimated from the three
+(:func:`finray_rs.accuracy.richardson_error`) and printed, so the tables show the model's error
+and not the mesh's. The continuum's own error is known where
+``python -m finray_rs.validation convergence`` was run (see :func:`continuum_error_note`).
+
+Regenerate every table: ``python -m finray_rs.validation points > docs/validation_points.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..accuracy import richardson_error
+from ..joints import build_finger
+
+__all__ = ["beam_points", "point_errors", "scene_tables", "CONVERGENCE_PATH", "continuum_error_note"]
+
+#: The continuum's own mesh convergence (default scene), made by ``validation convergence``.
+CONVERGENCE_PATH = Path(__file__).with_name("continuum_convergence.json")
+
+#: The scenes the joint model's ζ = 0.4 was chosen on (docs/validation.md; the issue: six of
+#: the ten) are not recorded; every scene is shown, none is labelled held out.
+MESHES = (8, 16, 32)
+
+
+def beam_points(params: dict, forces, model: str, elems_per_segment: int, plane: str = "stress") -> dict:
+    """{i: (n_forces, k + 1, 2) (u, w) [m] at C1..Ck, T} of ``model`` under F at Ci; the
+    joint model takes the continuum's ``plane`` (its plane-strain modulus for "strain")."""
+    if model == "joint" and plane == "strain":
+        from ..joints import JointFinRay
+
+        finger = JointFinRay(**params, modulus="plane_strain", elems_per_segment=elems_per_segment)
+    else:
+        finger = build_finger(model, params, elems_per_segment=elems_per_segment)
+    k = finger.n_crossbeams
+    pts = [finger.node(j) for j in range(1, k + 1)] + [int(finger.tip)]
+    out = {}
+    for i in range(1, k + 1):
+        out[i] = np.array([finger.solve(i, float(F)).displacements[pts, :2] for F in forces])
+    return out
+
+
+def point_errors(scene: dict, model: str) -> tuple[dict, float]:
+    """({i: (n_forces, k + 1) signed relative errors of |d| at C1..Ck, T}, the largest
+    estimated relative discretization error of the beam's |d| over all points [-])."""
+    params, forces = scene["params"], scene["forces"]
+    levels = [beam_points(params, forces, model, n, scene.get("plane", "stress")) for n in MESHES]
+    errs, worst = {}, 0.0
+    for i in levels[-1]:
+        cont = np.linalg.norm(np.asarray(scene["cases"][str(i)], dtype=float), axis=-1)
+        d = [np.linalg.norm(lv[i], axis=-1) for lv in levels]
+        errs[i] = (d[-1] - cont) / cont
+        # a sequence whose total change is below 1e-4 of |d| counts as settled (converged)
+        est = np.vectorize(lambda a, b, t: richardson_error(a, b, tolerance=t))(d[1] - d[0], d[2] - d[1], 1e-3 * d[-1])
+        worst = max(worst, float(np.max(est / d[-1])))
+    return errs, worst
+
+
+def continuum_error_note(path: Path = CONVERGENCE_PATH) -> str:
+    """One paragraph on the continuum's own error at every point, from the convergence run."""
+    if not path.exists():
+        return ("The continuum's own discretization error at every point has not been measured "
+                "(run `python -m finray_rs.validation convergence`).")
+    with open(path, encoding="utf-8") as fh:
+        conv = json.load(fh)
+    rel = [c["relative"] for rows in conv["points_error"].values() for row in rows for c in row
+           if c["relative"] is not None and math.isfinite(c["relative"])]
+    nonconv = sum(1 for rows in conv["points_error"].values() for row in rows for c in row
+                  if c["relative"] is None or not math.isfinite(c["relative"]))
+    labels = conv["points"]
+    sizes = ", ".join(f"h/{round(0.001 / s)}" for s in conv["sizes"])
+    return (f"Continuum's own error, scene {conv['scene']!r} (sizes {sizes}, points {', '.join(labels)}): "
+            f"estimated remaining error of the finest mesh (Richardson with the observed order) median "
+            f"{100 * float(np.median(rel)):.3f} %, max {100 * max(rel):.3f} % of |d| over "
+            f"{len(rel)} point-cases ({nonconv} without an estimate: no contraction). The stored reference is "
+            f"the h/4 mesh; its own error is the h/4 → finest change plus this.")
+
+
+def scene_tables(name: str, scene: dict, model: str) -> tuple[list[str], dict]:
+    """Markdown lines of one scene (rows: loaded node; columns: points; cell: mean over the
+    forces, and the largest |error| in brackets) and its summary numbers."""
+    errs, beam_err = point_errors(scene, model)
+    k = int(scene["n_crossbeams"])
+    labels = [f"C{j}" for j in range(1, k + 1)] + ["T"]
+    lines = [f"**{name}** ({model}; beam mesh error at most {100 * beam_err:.3f} % of |d|)", "",
+             "| loaded node | " + " | ".join(labels) + " |", "|" + "---|" * (k + 2)]
+    loaded: list[float] = []
+    other: list[float] = []
+    tip: list[float] = []
+    for i in sorted(errs):
+        e = 100 * errs[i]
+        cells = []
+        for p in range(k + 1):
+            col = e[:, p]
+            cells.append(f"{col.mean():+.2f} ({np.abs(col).max():.2f})")
+            (loaded if p == i - 1 else tip if p == k else other).extend(np.abs(col).tolist())
+        lines.append(f"| {i} | " + " | ".join(cells) + " |")
+    summary = {"loaded": (np.mean(loaded), np.max(loaded)), "other": (np.mean(other), np.max(other)) if other
+               else (math.nan, math.nan), "tip": (np.mean(tip), np.max(tip)), "beam_error": 100 * beam_err}
+    return lines, summary
