@@ -11,6 +11,7 @@ nav:
   - Contact: contact.md
   - Accuracy: accuracy.md
   - Validation: validation.md
+  - Validation at every point: validation_points.md
   - Benchmarks: benchmarks/bench.md
 not_in_nav: |
   benchmarks/profile.md

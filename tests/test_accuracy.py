@@ -186,10 +186,11 @@ def test_study_prints_no_number_above_its_target(tmp_path, capsys):
     report = (tmp_path / "report.md").read_text()
     cells = [m for m in _PM.finditer(report)]
     assert cells
-    for m in cells:  # in the report only a node's self-contact force may be marked
-        if m.group(3):
-            tail = report[m.end():m.end() + 20]
-            assert "self-contact" in tail, report[m.start() - 40:m.end() + 40]
+    for m in cells:
+        if m.group(3):  # marked: only a node's force, a self-contact or one whose kind changes with the mesh
+            before, tail = report[m.start() - 3:m.start()], report[m.end():m.end() + 20]
+            assert "**" not in before, report[m.start() - 40:m.end() + 40]  # never the finger's force
+            assert "self-contact" in tail or m.group(2) == "?", report[m.start() - 40:m.end() + 40]
 
 
 def test_optimize_prints_no_number_above_its_target(tmp_path, capsys):

@@ -97,7 +97,8 @@ def test_unknown_study_names_the_choices(tmp_path, capsys):
 
 def test_optimize_quick_runs_without_a_bound(tmp_path, capsys):
     out = tmp_path / "opt"
-    assert main(["optimize", "--quick", "--elems", "2", "--out", str(out), "--quiet"]) == 0
+    assert main(["optimize", "--quick", "--elems", "2", "--out", str(out), "--quiet",
+                 "--target-disp", "0.01", "--target-force", "0.05"]) == 0  # layout only: loose targets
     text = (out / "optimize.md").read_text()
     assert text.startswith("# Most compliant finger with maximum allowable force >= 1.5 N")
     assert "| compliance [mm/N] | max. allowable force [N] |" in text

@@ -50,6 +50,8 @@ def test_bad_bound_is_an_options_error():
 
 def test_optimize_command_writes_its_report(tmp_path):
     out = tmp_path / "opt"
-    assert main(["optimize", "--min-allowable", "1.5", "--quick", "--elems", "4", "--out", str(out), "--quiet"]) == 0
+    # the report's layout; loose targets keep it quick (test_accuracy checks the default targets)
+    assert main(["optimize", "--min-allowable", "1.5", "--quick", "--elems", "4", "--out", str(out), "--quiet",
+                 "--target-disp", "0.01", "--target-force", "0.05"]) == 0
     text = (out / "optimize.md").read_text()
     assert "**Optimum**" in text and (out / "tradeoff.png").stat().st_size > 1000

@@ -8,6 +8,8 @@ Subcommands:
     points      the beam models against the continuum at every stored point (C1..Ck, T), per
                 scene, with the beam's and the continuum's own errors (Markdown).
     convergence the continuum's own mesh convergence at every point (h/2, h/4, h/8) as JSON.
+    collapse    the continuum's collapse load (through loss of definiteness) against the beam
+                models' maximum allowable force (Markdown).
 """
 
 from __future__ import annotations
@@ -104,7 +106,7 @@ def _report(args) -> int:
 
 
 def _points(args) -> int:
-    from .points import continuum_error_note, scene_tables
+    from .points import continuum_error_note, converged_point_table, scene_tables
     from .report import load_reference
 
     ref = load_reference(args.reference) if args.reference else load_reference()
@@ -116,6 +118,10 @@ def _points(args) -> int:
           "Reference: the stored continuum (P2, h/4). The back junctions B1..Bk are not in the stored "
           "reference.\n")
     print(continuum_error_note() + "\n")
+    for model in args.models:
+        lines = converged_point_table(model)
+        if lines:
+            print("\n".join(lines) + "\n")
     summary = []
     for model in args.models:
         print(f"## {model} model\n")
@@ -129,6 +135,32 @@ def _points(args) -> int:
     for model, name, s in summary:
         print(f"| {model} | {name} | {s['loaded'][0]:.2f} / {s['loaded'][1]:.2f} | {s['other'][0]:.2f} / "
               f"{s['other'][1]:.2f} | {s['tip'][0]:.2f} / {s['tip'][1]:.2f} | {s['beam_error']:.3f} |")
+    return 0
+
+
+#: The collapse cases of docs/validation.md: (scene, loaded node, element sizes as h / factor).
+COLLAPSE_CASES = (("default", 4, (2, 4)), ("default", 3, (2, 4)), ("k3", 3, (2,)), ("incl+10", 4, (2,)))
+
+
+def _collapse(args) -> int:
+    from ..joints import build_finger
+    from .collapse import continuum_collapse
+    from .continuum import SCENES
+
+    print("| scene | node | continuum mesh | continuum collapse [N] (bracket; λ_min → 0) | joint [N] | paper [N] |"
+          " joint / continuum − 1 | paper / continuum − 1 |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, node, factors in COLLAPSE_CASES:
+        params = SCENES[name]
+        beam = {m: build_finger(m, params, elems_per_segment=128).max_allowable_force(node) for m in ("joint", "paper")}
+        for f in factors:
+            c = continuum_collapse(params, node, size=0.001 / f)
+            lo, hi = c["lower"], c["upper"]
+            mid = 0.5 * (lo + hi)
+            rel = {m: f"{100 * (beam[m].force / hi - 1):+.2f} .. {100 * (beam[m].force / lo - 1):+.2f} %" for m in beam}
+            print(f"| {name} | C{node} | P2, h/{f}, {c['mesh']['n_dofs']} dofs | {mid:.4f} ([{lo:.4f}, {hi:.4f}]; "
+                  f"{c['extrapolated']:.4f}) | {beam['joint'].force:.4f} ({beam['joint'].kind}) | "
+                  f"{beam['paper'].force:.4f} ({beam['paper'].kind}) | {rel['joint']} | {rel['paper']} |", flush=True)
     return 0
 
 
@@ -185,7 +217,10 @@ def main(argv=None) -> int:
     cv.add_argument("--factors", type=int, nargs=3, default=[2, 4, 8], help="sizes h / factor (default 2 4 8)")
     cv.add_argument("--nodes", type=int, nargs="*", default=None, help="loaded nodes (default 1..k)")
     cv.add_argument("--out", default=str(Path(__file__).with_name("continuum_convergence.json")))
+    sub.add_parser("collapse", help="collapse loads, continuum vs beam models (needs gmsh; about 30 min)")
     args = p.parse_args(argv)
+    if args.cmd == "collapse":
+        return _collapse(args)
     if args.cmd == "points":
         return _points(args)
     if args.cmd == "convergence":

@@ -22,7 +22,8 @@ import numpy as np
 from ..accuracy import richardson_error
 from ..joints import build_finger
 
-__all__ = ["beam_points", "point_errors", "scene_tables", "CONVERGENCE_PATH", "continuum_error_note"]
+__all__ = ["beam_points", "point_errors", "scene_tables", "CONVERGENCE_PATH", "continuum_error_note",
+           "converged_point_table"]
 
 #: The continuum's own mesh convergence (default scene), made by ``validation convergence``.
 CONVERGENCE_PATH = Path(__file__).with_name("continuum_convergence.json")
@@ -107,3 +108,38 @@ def scene_tables(name: str, scene: dict, model: str) -> tuple[list[str], dict]:
     summary = {"loaded": (np.mean(loaded), np.max(loaded)), "other": (np.mean(other), np.max(other)) if other
                else (math.nan, math.nan), "tip": (np.mean(tip), np.max(tip)), "beam_error": 100 * beam_err}
     return lines, summary
+
+
+def converged_point_table(model: str, path: Path = CONVERGENCE_PATH) -> list[str]:
+    """Markdown: ``model`` against the mesh-converged continuum of the convergence run, at every
+    point C1..Ck, T, B1..Bk: signed error of |d| (%) against the Richardson-extrapolated
+    continuum, ± the continuum's remaining error (its estimate for the finest mesh, %), and the
+    error against the stored h/4 mesh for comparison. Empty without the convergence run."""
+    from .convergence import richardson_vector
+
+    if not path.exists():
+        return []
+    with open(path, encoding="utf-8") as fh:
+        conv = json.load(fh)
+    runs, labels, forces = conv["runs"], conv["points"], conv["forces"]
+    params = runs[-1]["params"]
+    k = int(runs[-1]["n_crossbeams"])
+    finger = build_finger(model, params, elems_per_segment=32)
+    pts = [finger.node(j) for j in range(1, k + 1)] + [int(finger.tip)] + [int(finger.back_junctions[j])
+                                                                          for j in range(1, k + 1)]
+    lines = [f"**{conv['scene']}, {model} model, against the mesh-converged continuum** (Richardson over "
+             f"h/2, h/4, h/8 with the observed order; cell: error % ± the continuum's remaining error %, "
+             f"then [error against the h/4 mesh])", "",
+             "| loaded node, force | " + " | ".join(labels) + " |", "|" + "---|" * (len(labels) + 1)]
+    for i in sorted(runs[-1]["cases"], key=int):
+        for j, F in enumerate(forces):
+            sol = finger.solve(int(i), float(F))
+            cells = []
+            for p, node in enumerate(pts):
+                vs = [r["cases"][i][j][p] for r in runs[-3:]]
+                ext, _, err = richardson_vector(*vs)
+                dc, d4 = float(np.linalg.norm(ext)), float(np.linalg.norm(vs[1]))
+                db = float(np.linalg.norm(sol.displacements[node, :2]))
+                cells.append(f"{100 * (db - dc) / dc:+.2f} ± {100 * err / dc:.2f} [{100 * (db - d4) / d4:+.2f}]")
+            lines.append(f"| {i}, {F:g} N | " + " | ".join(cells) + " |")
+    return lines
