@@ -154,7 +154,7 @@ def _collapse(args) -> int:
         params = SCENES[name]
         beam = {m: build_finger(m, params, elems_per_segment=128).max_allowable_force(node) for m in ("joint", "paper")}
         for f in factors:
-            c = continuum_collapse(params, node, size=0.001 / f)
+            c = continuum_collapse(params, node, size=0.001 / f, progress=sys.stderr)
             lo, hi = c["lower"], c["upper"]
             mid = 0.5 * (lo + hi)
             rel = {m: f"{100 * (beam[m].force / hi - 1):+.2f} .. {100 * (beam[m].force / lo - 1):+.2f} %" for m in beam}

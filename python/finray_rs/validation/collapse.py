@@ -46,7 +46,8 @@ def _lambda_min(solver, U) -> float:
 
 
 def continuum_collapse(params: dict, node: int, *, size: float, nu: float = 0.3, plane: str = "stress",
-                       first_step: float = 0.4, rtol: float = 2e-3, max_force: float = 50.0) -> dict:
+                       first_step: float = 0.4, rtol: float = 2e-3, max_force: float = 50.0,
+                       progress=None) -> dict:
     """Collapse load [N] of the continuum finger ``params`` under a dead push (F, 0) spread over
     a patch of length h at Ci (as :func:`finray_rs.validation.continuum.solve_scene`).
 
@@ -54,7 +55,7 @@ def continuum_collapse(params: dict, node: int, *, size: float, nu: float = 0.3,
     equilibrium) and ``upper`` (first force without: Newton failed or λ_min < 0) [N],
     ``extrapolated`` (F at λ_min = 0 from the last three states) [N], ``how`` ("newton" |
     "eigenvalue"), the path ``forces`` [N] and ``lambda_min`` (tangent units), mesh data and
-    the time [s]."""
+    the time [s]. ``progress``: an optional text stream for one line per accepted state."""
     from .continuum import finger_for
     from .fem import ContinuumSolver, clipped_edge_load
     from .geometry import mesh_finger
@@ -100,7 +101,8 @@ def continuum_collapse(params: dict, node: int, *, size: float, nu: float = 0.3,
         forces.append(F)
         lams.append(lam)
         states.append(V)
-        print(f"  F = {F:.5f} N, lambda_min = {lam:.4e}", flush=True)
+        if progress is not None:
+            print(f"  F = {F:.5f} N, lambda_min = {lam:.4e}", file=progress, flush=True)
     extrap = math.nan
     if len(forces) >= 4:
         l2 = np.array(lams[-3:]) ** 2
