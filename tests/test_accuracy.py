@@ -202,3 +202,11 @@ def test_optimize_prints_no_number_above_its_target(tmp_path, capsys):
     assert len(nums) >= 4  # the optimum's two numbers and at least one front row
     for line, v, e, flagged in nums:
         assert not flagged, line
+
+
+def test_time_to_accuracy_reaches_a_tighter_target_on_a_finer_mesh():
+    from finray_rs.time_to_accuracy import time_to_accuracy
+
+    s1, n1, met1 = time_to_accuracy({"n_crossbeams": 2}, "paper", "displacement", 1e-2)
+    s2, n2, met2 = time_to_accuracy({"n_crossbeams": 2}, "paper", "displacement", 1e-5)
+    assert met1 and met2 and n1 == 16 and n2 > n1 and s1 > 0
