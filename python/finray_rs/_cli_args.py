@@ -262,9 +262,10 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Co-rotational beam models of Fin-Ray fingers. Without a command: the design study of one "
             "finger (same as 'finray run'): a dead point force F along +x at each contact-side node "
-            "i = 1..k in turn; prints the displacement of the loaded node [mm] (paper layout: mean and "
-            "SD per node) and plots the deformed shapes. Defaults: the paper's finger (H = 72 mm, "
-            "W = 40 mm, k = 4, rigid). Units: mm, N, N/mm, deg."),
+            "i = 1..k in turn; prints the displacement of the loaded node [mm] and the maximum allowable "
+            "force [N] of every node in the joint and the paper beam model side by side, each number on a "
+            "mesh meeting its accuracy target and shown with its estimated error, and plots the deformed "
+            "shapes. Defaults: the paper's finger (H = 72 mm, W = 40 mm, k = 4, rigid). Units: mm, N, N/mm, deg."),
         epilog=_RUN_EXAMPLES + "\ncommand help: finray COMMAND --help\n")
     p.add_argument("--version", action="version", version=f"finray {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", title="commands")

@@ -2,8 +2,10 @@
 
 ``finray`` with no subcommand is ``finray run``: it builds the default finger of
 docs/scenes.md §1, applies a dead point force F = 0.2, 0.4, 0.6, 0.8 N along +x at each
-contact-side node i = 1..k in turn, prints the displacement tables [mm] in the paper's layout
-and writes ``finray_deformed.png``. ``finray study`` runs the paper's design studies into a
+contact-side node i = 1..k in turn, prints the displacement tables [mm] and the maximum
+allowable forces [N] of the joint and the paper beam model side by side (every number on a mesh
+meeting its accuracy target, with its estimated error: docs/accuracy.md) and writes
+``finray_deformed.png``. ``finray study`` runs the paper's design studies into a
 report folder, ``finray solve SCENE`` solves a scene file, ``finray optimize`` searches a grid
 of designs. Units on the command line: mm, N, N/mm, deg.
 
