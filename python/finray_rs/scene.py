@@ -475,6 +475,7 @@ def solve_scene(scene: Scene, model: str | None = None) -> list[dict]:
         # the validated joint model by default; with [[objects]] the plain one (contact is
         # developed on it, and its Newton does not converge on the joint model's rigid zones)
         use = model or spec.model or ("paper" if scene.objects else "joint")
+        cost = {"seconds": 0.0, "evaluations": 0}  # mesh choice / error estimate
         if scene.accuracy is None:
             eps = spec.elems_per_segment
         else:
