@@ -10,7 +10,9 @@ nav:
   - Design: design.md
   - Contact: contact.md
   - Grasping: grasp.md
+  - Accuracy: accuracy.md
   - Validation: validation.md
+  - Validation at every point: validation_points.md
   - Benchmarks: benchmarks/bench.md
 not_in_nav: |
   benchmarks/profile.md

@@ -7,6 +7,7 @@ import json
 import math
 import os
 import sys
+import time
 from argparse import Namespace
 
 __all__ = ["error", "study_command", "solve_command", "optimize_command"]
@@ -38,19 +39,31 @@ def solve_command(args: Namespace) -> int:
             return error(hint.replace("--no-plot", "leave out --figure"))
     try:
         scene = load_scene(args.scene)
-        results = solve_scene(scene)
+        results = solve_scene(scene, model=args.model)
     except FinrayError as exc:
         return error(str(exc))
     except OSError as exc:
         return error(f"cannot read {args.scene}: {exc}")
+    from .accuracy_tables import cell
+
     print(scene.title)
     for res in results:
-        err = "" if res["estimated_error"] is None else f", estimated error {res['estimated_error']:.1e}"
-        print(f"\n{res['name']}: {res['finger']}{err}")
+        rel, target = res["estimated_error"], res["target"]
+        print(f"\n{res['name']} ({res['model']} model): {res['finger']}")
+        if rel is not None:
+            flag = "" if rel <= target else " ! above the target"
+            c = res["mesh_cost"]
+            print(f"  estimated error {rel:.1e} of the largest reported |d| per case (target {target:g}{flag}); "
+                  f"± = that bound in mm; mesh chosen in {c['seconds']:.1f} s ({c['evaluations']} evaluations), "
+                  "one mesh for every load case")
         for case in res["cases"]:
+            scale = max(case["displacement_m"])
+            tol = target * scale
+            e = rel * scale
             print(f"  load {case['load']} ({case['iterations']} Newton iterations)")
             for node, (u, w), d in zip(case["nodes"], case["uw_m"], case["displacement_m"]):
-                print(f"    node {node}: u = {u * 1e3:+9.4f} mm  w = {w * 1e3:+9.4f} mm  |d| = {d * 1e3:8.4f} mm")
+                print(f"    node {node}: u = {cell(u, e, tol, decimals=4):>17} mm  w = {cell(w, e, tol, decimals=4):>17} mm"
+                      f"  |d| = {cell(d, e, tol, decimals=4):>17} mm")
         if "contact" in res:
             c = res["contact"]
             print("  objects pressed (frictionless): force each object exerts on the finger")
@@ -97,37 +110,53 @@ def study_command(args: Namespace) -> int:
         studies = {args.only: studies[args.only]}
     designs = [params for variants in studies.values() for _, params in variants]
     progress = Progress(len(designs), "designs", enabled=not args.quiet)
+    targets = (args.target_disp, args.target_force)
+    opts = dict(elems_per_segment=args.elems, progress=progress, allowable=not args.no_allowable,
+                model=args.model, targets=targets)
+    t0 = time.perf_counter()
     try:
         if args.workers > 1:
             with ProcessPoolExecutor(args.workers) as ex:
-                flat = sweep(designs, args.forces, elems_per_segment=args.elems, executor=ex, progress=progress,
-                             allowable=not args.no_allowable)
+                flat = sweep(designs, args.forces, executor=ex, **opts)
         else:
-            flat = sweep(designs, args.forces, elems_per_segment=args.elems, progress=progress,
-                         allowable=not args.no_allowable)
+            flat = sweep(designs, args.forces, **opts)
     except FinrayError as exc:
         return error(str(exc))
+    elapsed = time.perf_counter() - t0
     results, k = {}, 0
     for study, variants in studies.items():
         results[study] = flat[k:k + len(variants)]
         k += len(variants)
+    meshes = sorted({r["mesh"]["elems_per_segment"] for r in flat})
+    mesh_cost = sum(r["mesh"]["seconds"] for r in flat)
+    mesh_text = (f"a fixed mesh of {args.elems} elements per segment (errors from {args.elems // 4 or '?'}, "
+                 f"{args.elems // 2 or '?'}, {args.elems})" if args.elems is not None else
+                 f"per design the mesh meeting the targets ({', '.join(map(str, meshes))} elements per segment)")
     settings = (f"Default finger of docs/scenes.md §1 (H = 72 mm, W = 40 mm, k = 4, E = 20 MPa, "
-                f"b × h = 20 × 1 mm), {args.elems} elements per segment, forces "
-                f"{', '.join(f'{f:g}' for f in args.forces)} N.")
+                f"b × h = 20 × 1 mm), {args.model} beam model, forces {', '.join(f'{f:g}' for f in args.forces)} N; "
+                f"{mesh_text}. Accuracy targets: displacements {100 * targets[0]:g} % of |d|, allowable forces "
+                f"{100 * targets[1]:g} %; every number ± its estimated discretization error (Richardson, h²), "
+                f"! = above its target (a node's self-contact force converges at first order and does not drive "
+                f"the mesh: docs/accuracy.md). Choosing the meshes and solving: {mesh_cost:.1f} s.")
     try:
         path = write_report(studies, results, args.out, settings=settings, figures=not args.no_plot)
     except OSError as exc:
         return error(f"cannot write the report to {args.out}: {exc}")
-    print(f"|d| [mm] at the loaded node 2 for F = {', '.join(f'{f:g}' for f in args.forces)} N; "
-          "maximum allowable force [N]:")
+    from .accuracy_tables import cell
+
+    print(f"{args.model} model: |d| [mm] at the loaded node 2 for F = {', '.join(f'{f:g}' for f in args.forces)} N; "
+          f"maximum allowable force [N]; mesh [elements per segment] ({elapsed:.1f} s):")
     for study, variants in studies.items():
         for (label, _), res in zip(variants, results[study]):
             row = res["displacement"].get(2, [])
-            cells = "  ".join("  N.A. " if d is None else f"{d * 1e3:7.3f}" for d in row)
+            errs = res["errors"]["displacement"].get(2, [])
+            cells = "  ".join(f"{cell(d, e, math.inf if d is None else targets[0] * d):>14}" for d, e in zip(row, errs))
             a = res.get("design_allowable")
             allow = "" if "allowable" not in res else (
-                "   max. allowable: none found" if a is None else f"   max. allowable {a['force']:.3f} N (node {a['node']})")
-            print(f"  {study:>11}: {label:<8} {cells}{allow}")
+                "   max. allowable: none found" if a is None else
+                f"   max. allowable {cell(a['force'], res['errors']['design_allowable'], targets[1] * a['force'], scale=1.0)}"
+                f" N (node {a['node']})")
+            print(f"  {study:>11}: {label:<8} {cells}{allow}   mesh {res['mesh']['elems_per_segment']}")
     print(f"\nwrote {os.path.abspath(path)} (tables, CSVs and figures in that folder)")
     return 0
 
@@ -174,31 +203,47 @@ def optimize_command(args: Namespace) -> int:
         if args.workers > 1:
             with ProcessPoolExecutor(args.workers) as ex:
                 res = optimize_grid(args.min_allowable, grid, node=args.node, force=args.force,
-                                    elems_per_segment=args.elems, executor=ex, progress=progress)
+                                    elems_per_segment=args.elems, executor=ex, progress=progress, model=args.model)
         else:
             res = optimize_grid(args.min_allowable, grid, node=args.node, force=args.force,
-                                elems_per_segment=args.elems, progress=progress)
+                                elems_per_segment=args.elems, progress=progress, model=args.model)
+        from .optimize_accuracy import refine_result
+
+        targets = (args.target_disp, args.target_force)
+        fine = refine_result(res, node=args.node, force=args.force, model=args.model, targets=targets)
     except FinrayError as exc:
         return error(str(exc))
+    from .accuracy_tables import cell
+
+    def compliance(r):
+        return cell(r["compliance"], r["compliance_error"], targets[0] * r["compliance"], scale=1e3, decimals=2)
+
+    def allowable(r):
+        if math.isinf(r["allowable"]):
+            return "none found"
+        return cell(r["allowable"], r["allowable_error"], targets[1] * r["allowable"], scale=1.0)
     try:
         os.makedirs(args.out, exist_ok=True)
     except OSError as exc:
         return error(f"cannot write the report to {args.out}: {exc}")
     lines = [f"# Most compliant finger with maximum allowable force >= {args.min_allowable:g} N", "",
-             f"Grid of {n} designs ({sum(r['valid'] for r in res.evaluated)} valid geometries); compliance "
-             f"|d|/F [mm/N] at node {args.node} under {args.force:g} N; {args.elems} elements per segment.", ""]
-    if res.best is None:
-        lines.append("No design of the grid meets the bound.")
+             f"Grid of {n} designs ({sum(r['valid'] for r in res.evaluated)} valid geometries), {args.model} beam "
+             f"model; compliance |d|/F [mm/N] at node {args.node} under {args.force:g} N. Screened on {args.elems} "
+             f"elements per segment; every number below re-evaluated on a mesh meeting the targets "
+             f"({100 * targets[0]:g} % compliance, {100 * targets[1]:g} % allowable force; ± = estimated "
+             f"discretization error, Richardson) — {fine['tried']} designs, {fine['seconds']:.1f} s.", ""]
+    if fine["best"] is None:
+        lines.append("No design of the grid meets the bound (re-evaluated allowable force minus its error).")
     else:
-        b = res.best
-        lines += [f"**Optimum**: {_describe_design(b['design'])}: compliance {b['compliance'] * 1e3:.2f} mm/N, "
-                  f"maximum allowable force {b['allowable']:.3f} N (node {b['allowable_node']}, {b['kind']}).", ""]
+        b = fine["best"]
+        lines += [f"**Optimum**: {_describe_design(b['design'])}: compliance {compliance(b)} mm/N, "
+                  f"maximum allowable force {allowable(b)} N (node {b['allowable_node']}, {b['kind']}; "
+                  f"{b['elems_per_segment']} elements per segment).", ""]
     lines += ["## Trade-off (Pareto front: no design is both more compliant and stronger)", "",
               "| compliance [mm/N] | max. allowable force [N] | design (angles in deg, thickness in mm) |",
               "|---|---|---|"]
-    for r in res.front:
-        allow = "none found" if math.isinf(r["allowable"]) else f"{r['allowable']:.3f}"
-        lines.append(f"| {r['compliance'] * 1e3:.2f} | {allow} | {_describe_design(r['design'])} |")
+    for r in fine["front"]:
+        lines.append(f"| {compliance(r)} | {allowable(r)} | {_describe_design(r['design'])} |")
     if not args.no_plot:
         from .figures import tradeoff_figure
 
