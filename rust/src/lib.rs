@@ -17,6 +17,7 @@ pub mod finray;
 pub mod inverse;
 pub mod linalg;
 pub mod model;
+pub mod sensitivity;
 
 #[cfg(feature = "python")]
 mod python;

@@ -1,0 +1,94 @@
+//! Global vectors from the hyper-dual element force, assembled element by element (3n, all
+//! dofs; the free part is what the adjoint uses): ∂R/∂p (`residual_design_derivative`),
+//! K·φ (`tangent_action`), ∂K/∂p·φ (`tangent_design_action`) and ∂K/∂u[v]·φ
+//! (`tangent_state_action`). No global matrix is formed.
+
+use super::dual::HD;
+use super::element::internal_force;
+use super::DesignField;
+use crate::model::Model;
+
+/// Element `k`'s force with ε₁ parts from the design field `d1` and/or the state direction
+/// `v1`, and ε₂ parts from the state direction `v2` (all global 3n vectors).
+fn element_force(
+    model: &Model,
+    k: usize,
+    state: &[f64],
+    d1: Option<&DesignField>,
+    v1: Option<&[f64]>,
+    v2: Option<&[f64]>,
+) -> [HD; 6] {
+    let el = &model.elements()[k];
+    let [a, b] = el.nodes;
+    let x = model.nodes();
+    let dxa = d1.map_or([0.0; 2], |d| d.dx[a]);
+    let dxb = d1.map_or([0.0; 2], |d| d.dx[b]);
+    let x1 = [HD::new(x[a][0], dxa[0], 0.0), HD::new(x[a][1], dxa[1], 0.0)];
+    let x2 = [HD::new(x[b][0], dxb[0], 0.0), HD::new(x[b][1], dxb[1], 0.0)];
+    let ea = HD::new(el.section.ea, d1.map_or(0.0, |d| d.dea[k]), 0.0);
+    let ei = HD::new(el.section.ei, d1.map_or(0.0, |d| d.dei[k]), 0.0);
+    let dofs = [3 * a, 3 * a + 1, 3 * a + 2, 3 * b, 3 * b + 1, 3 * b + 2];
+    let p: [HD; 6] = std::array::from_fn(|i| {
+        let g = dofs[i];
+        HD::new(state[g], v1.map_or(0.0, |v| v[g]), v2.map_or(0.0, |v| v[g]))
+    });
+    internal_force(x1, x2, ea, ei, el.section.gas, el.releases, &p)
+}
+
+fn scatter(model: &Model, k: usize, q: &[HD; 6], part: impl Fn(&HD) -> f64, out: &mut [f64]) {
+    let [a, b] = model.elements()[k].nodes;
+    for d in 0..3 {
+        out[3 * a + d] += part(&q[d]);
+        out[3 * b + d] += part(&q[3 + d]);
+    }
+}
+
+/// ∂R/∂p = ∂f_int/∂p at `state` (3n) for the design field `d` (dead loads do not depend on
+/// p). Only the elements the field touches are evaluated.
+pub fn residual_design_derivative(model: &Model, state: &[f64], d: &DesignField) -> Vec<f64> {
+    let mut out = vec![0.0; model.n_dofs()];
+    for (k, el) in model.elements().iter().enumerate() {
+        if d.touches(k, el.nodes) {
+            let q = element_force(model, k, state, Some(d), None, None);
+            scatter(model, k, &q, |h| h.e1, &mut out);
+        }
+    }
+    out
+}
+
+/// K(u)·φ (3n) at `state`, `phi` a global direction (zero at fixed dofs).
+pub fn tangent_action(model: &Model, state: &[f64], phi: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; model.n_dofs()];
+    for k in 0..model.n_elements() {
+        let q = element_force(model, k, state, None, None, Some(phi));
+        scatter(model, k, &q, |h| h.e2, &mut out);
+    }
+    out
+}
+
+/// (∂K/∂p)·φ (3n) at `state` for the design field `d`.
+pub fn tangent_design_action(
+    model: &Model,
+    state: &[f64],
+    d: &DesignField,
+    phi: &[f64],
+) -> Vec<f64> {
+    let mut out = vec![0.0; model.n_dofs()];
+    for (k, el) in model.elements().iter().enumerate() {
+        if d.touches(k, el.nodes) {
+            let q = element_force(model, k, state, Some(d), None, Some(phi));
+            scatter(model, k, &q, |h| h.e12, &mut out);
+        }
+    }
+    out
+}
+
+/// (∂K/∂u[v])·φ (3n) at `state`: the second derivative of f_int along `v` and `phi`.
+pub fn tangent_state_action(model: &Model, state: &[f64], v: &[f64], phi: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; model.n_dofs()];
+    for k in 0..model.n_elements() {
+        let q = element_force(model, k, state, None, Some(v), Some(phi));
+        scatter(model, k, &q, |h| h.e12, &mut out);
+    }
+    out
+}

@@ -1,0 +1,139 @@
+//! The co-rotational element's internal force (paper eqs. 1–15, as in [`crate::element`])
+//! over hyper-dual numbers: undeformed end coordinates, rigidities and dofs may all carry
+//! derivative parts. Line for line the f64 formulas of `element::local_state` and
+//! `element::internal_force` (atan2 local rotations, the cancellation-free stretch, condensed
+//! releases, the Timoshenko bending law with a constant κGA), so the value part equals
+//! `element::internal_force` to round-off (tested) and the derivative parts are exact.
+
+use super::dual::HD;
+use crate::element::Releases;
+
+/// Local bending matrix `C_b` (eq. 8, releases condensed) with shear parameter `phi`.
+#[inline]
+fn bending_matrix(ei: HD, l0: HD, phi: HD, releases: Releases) -> [[HD; 2]; 2] {
+    let z = HD::c(0.0);
+    let one = HD::c(1.0);
+    let k = ei / (l0 * (one + phi));
+    let kc = ei * 12.0 / (l0 * (phi + 4.0));
+    match releases {
+        [false, false] => [
+            [(phi + 4.0) * k, (HD::c(2.0) - phi) * k],
+            [(HD::c(2.0) - phi) * k, (phi + 4.0) * k],
+        ],
+        [true, false] => [[z, z], [z, kc]],
+        [false, true] => [[kc, z], [z, z]],
+        [true, true] => [[z, z], [z, z]],
+    }
+}
+
+#[inline]
+fn local_rotation(theta: HD, cos_alpha: HD, sin_alpha: HD) -> HD {
+    let (st, ct) = (theta.sin(), theta.cos());
+    (st * cos_alpha - ct * sin_alpha).atan2(ct * cos_alpha + st * sin_alpha)
+}
+
+/// Global internal force `q = Bᵀ q_l` (eq. 15) of an element from node 1 at `x1` to node 2 at
+/// `x2` (undeformed, m), axial and bending rigidity `ea` [N], `ei` [N·m²], shear rigidity
+/// `gas` [N] (∞: Euler–Bernoulli), releases, and dofs `p = [u1, w1, θ1, u2, w2, θ2]`.
+pub fn internal_force(
+    x1: [HD; 2],
+    x2: [HD; 2],
+    ea: HD,
+    ei: HD,
+    gas: f64,
+    releases: Releases,
+    p: &[HD; 6],
+) -> [HD; 6] {
+    let dx0 = x2[0] - x1[0];
+    let dy0 = x2[1] - x1[1];
+    let l0 = dx0.hypot(dy0);
+    let du = p[3] - p[0];
+    let dw = p[4] - p[1];
+    let dx = dx0 + du;
+    let dy = dy0 + dw;
+    let l = dx.hypot(dy);
+    let c = dx / l;
+    let s = dy / l;
+    let u_l = ((dx0 * 2.0 + du) * du + (dy0 * 2.0 + dw) * dw) / (l + l0);
+    let inv = (l0 * l).recip();
+    let cos_alpha = (dx0 * dx + dy0 * dy) * inv;
+    let sin_alpha = (dx0 * dw - dy0 * du) * inv;
+    let mut theta_l = [
+        local_rotation(p[2], cos_alpha, sin_alpha),
+        local_rotation(p[5], cos_alpha, sin_alpha),
+    ];
+    let phi = if gas.is_finite() {
+        ei * 12.0 / (l0 * l0 * gas)
+    } else {
+        HD::c(0.0)
+    };
+    let ratio = (HD::c(2.0) - phi) / (phi + 4.0);
+    match releases {
+        [true, false] => theta_l[0] = -(ratio * theta_l[1]),
+        [false, true] => theta_l[1] = -(ratio * theta_l[0]),
+        [true, true] => theta_l = [HD::c(0.0), HD::c(0.0)],
+        [false, false] => {}
+    }
+    let cb = bending_matrix(ei, l0, phi, releases);
+    let m1 = cb[0][0] * theta_l[0] + cb[0][1] * theta_l[1];
+    let m2 = cb[1][0] * theta_l[0] + cb[1][1] * theta_l[1];
+    let n = ea * u_l / l0;
+    let msum = (m1 + m2) / l;
+    // r = (−c, −s, 0, c, s, 0), z = (s, −c, 0, −s, c, 0); q = r N − z (M1 + M2)/L + (0,0,M1,0,0,M2)
+    [
+        -(c * n) - s * msum,
+        -(s * n) + c * msum,
+        m1,
+        c * n + s * msum,
+        s * n - c * msum,
+        m2,
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::element::{self, Geometry, Section};
+
+    #[test]
+    fn value_part_is_the_f64_element_and_e1_part_its_tangent() {
+        let (a, b) = ([0.3, -0.2], [1.1, 0.4]);
+        let g = Geometry::new(a, b);
+        let p = [0.05, -0.1, 0.4, -0.2, 0.15, 1.1];
+        for gas in [f64::INFINITY, 30.0] {
+            let sec = Section {
+                ea: 50.0,
+                ei: 2.0,
+                gas,
+            };
+            for rel in [[false, false], [true, false], [false, true], [true, true]] {
+                if gas.is_finite() && rel == [true, true] {
+                    continue;
+                }
+                let (q, k) = element::force_and_tangent(&g, &sec, rel, &p);
+                for j in 0..6 {
+                    let pd: [HD; 6] =
+                        std::array::from_fn(|i| HD::new(p[i], if i == j { 1.0 } else { 0.0 }, 0.0));
+                    let qd = internal_force(
+                        [HD::c(a[0]), HD::c(a[1])],
+                        [HD::c(b[0]), HD::c(b[1])],
+                        HD::c(sec.ea),
+                        HD::c(sec.ei),
+                        gas,
+                        rel,
+                        &pd,
+                    );
+                    for i in 0..6 {
+                        assert!((qd[i].re - q[i]).abs() <= 1e-12 * q.abs().max());
+                        assert!(
+                            (qd[i].e1 - k[(i, j)]).abs() <= 1e-12 * k.abs().max(),
+                            "rel {rel:?} gas {gas}: K[{i},{j}] {} vs {}",
+                            qd[i].e1,
+                            k[(i, j)]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

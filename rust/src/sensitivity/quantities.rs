@@ -1,0 +1,323 @@
+//! Sensitivities of the quantities a designer optimizes (see the module docs of
+//! [`super`] for the equations): a linear functional of a converged state (a node's
+//! displacement; the compliance by the chain rule), and the load factor of a critical point
+//! (limit point or bifurcation).
+
+use super::actions::{residual_design_derivative, tangent_design_action, tangent_state_action};
+use super::DesignField;
+use crate::control::continuation::{CriticalKind, CriticalPoint};
+use crate::control::Workspace;
+use crate::error::{Error, Result};
+use crate::linalg::FactorError;
+use crate::model::{Model, NOT_FREE};
+
+/// The factorized tangent of one converged state: the adjoint solves of every quantity of
+/// that state reuse it.
+pub struct Adjoint<'m> {
+    ws: Workspace<'m>,
+    state: Vec<f64>,
+}
+
+impl<'m> Adjoint<'m> {
+    /// Assemble and factorize the tangent at `state` (3n). A singular tangent is an
+    /// [`Error::Convergence`] (the state is at a critical point: its displacement has no
+    /// derivative there).
+    pub fn new(model: &'m Model, state: &[f64]) -> Result<Self> {
+        model.check_state(state)?;
+        let mut ws = Workspace::new(model);
+        ws.assemble(state);
+        match ws.factorize() {
+            Ok(_) => Ok(Self {
+                ws,
+                state: state.to_vec(),
+            }),
+            Err(FactorError::Singular { free_dof, .. }) => Err(Error::Convergence(format!(
+                "the tangent is singular at free dof {free_dof}: the state is at a critical point, \
+                 where its displacement has no derivative"
+            ))),
+            Err(FactorError::NotFinite) => Err(Error::Convergence(
+                "the tangent has non-finite entries".into(),
+            )),
+        }
+    }
+
+    pub fn model(&self) -> &'m Model {
+        self.ws.model
+    }
+
+    pub fn state(&self) -> &[f64] {
+        &self.state
+    }
+
+    /// Solve K x = b in place for a global (3n) right-hand side; fixed/dropped entries of
+    /// the result are 0.
+    pub fn solve_global(&mut self, b: &[f64]) -> Vec<f64> {
+        let mut x: Vec<f64> = self.ws.free_dofs.iter().map(|&g| b[g]).collect();
+        self.ws.factor.solve_in_place(&mut x);
+        let mut out = vec![0.0; self.ws.model.n_dofs()];
+        for (i, &g) in self.ws.free_dofs.iter().enumerate() {
+            out[g] = x[i];
+        }
+        out
+    }
+
+    /// dJ/dp for each field, J a quantity of the state with ∂J/∂u = `dj_du` (3n; entries at
+    /// fixed dofs are ignored) and no explicit dependence on p: dJ/dp = −ψᵀ ∂R/∂p with
+    /// K ψ = ∂J/∂u (one solve).
+    pub fn functional_gradient(&mut self, dj_du: &[f64], fields: &[DesignField]) -> Vec<f64> {
+        let psi = self.solve_global(dj_du);
+        fields
+            .iter()
+            .map(|f| {
+                let rp = residual_design_derivative(self.ws.model, &self.state, f);
+                -free_dot(self.ws.model, &psi, &rp)
+            })
+            .collect()
+    }
+}
+
+/// ∑ aᵢ bᵢ over the free dofs of `model`.
+pub fn free_dot(model: &Model, a: &[f64], b: &[f64]) -> f64 {
+    model
+        .free_index()
+        .iter()
+        .enumerate()
+        .filter(|(_, &f)| f != NOT_FREE)
+        .map(|(g, _)| a[g] * b[g])
+        .sum()
+}
+
+/// A node's displacement (u [m], w [m], θ [rad]) at a converged state and its gradient.
+#[derive(Clone, Debug)]
+pub struct NodeSensitivity {
+    pub node: usize,
+    pub value: [f64; 3],
+    /// per field: d(u, w, θ)/dp
+    pub gradient: Vec<[f64; 3]>,
+}
+
+impl NodeSensitivity {
+    /// |(u, w)| [m] and its gradient (NaN gradient at zero displacement).
+    pub fn magnitude(&self) -> (f64, Vec<f64>) {
+        let [u, w, _] = self.value;
+        let m = u.hypot(w);
+        (
+            m,
+            self.gradient
+                .iter()
+                .map(|g| (u * g[0] + w * g[1]) / m)
+                .collect(),
+        )
+    }
+}
+
+/// Displacement of `node` and its gradient for each field: three adjoint solves (one per
+/// dof; a fixed dof has value and gradient 0) with the factorization in `adj`.
+pub fn node_sensitivity(
+    adj: &mut Adjoint,
+    node: usize,
+    fields: &[DesignField],
+) -> Result<NodeSensitivity> {
+    let model = adj.model();
+    if node >= model.n_nodes() {
+        return Err(Error::InvalidInput(format!(
+            "node {node} does not exist (the model has {} nodes)",
+            model.n_nodes()
+        )));
+    }
+    let mut value = [0.0; 3];
+    let mut gradient = vec![[0.0; 3]; fields.len()];
+    for d in 0..3 {
+        let g = 3 * node + d;
+        value[d] = adj.state()[g];
+        if model.free_index()[g] == NOT_FREE {
+            continue;
+        }
+        let mut e = vec![0.0; model.n_dofs()];
+        e[g] = 1.0;
+        for (i, v) in adj.functional_gradient(&e, fields).into_iter().enumerate() {
+            gradient[i][d] = v;
+        }
+    }
+    Ok(NodeSensitivity {
+        node,
+        value,
+        gradient,
+    })
+}
+
+/// The gradient of a critical point's load factor.
+#[derive(Clone, Debug)]
+pub struct CriticalSensitivity {
+    pub kind: CriticalKind,
+    pub load_factor: f64,
+    /// per field: dλc/dp
+    pub gradient: Vec<f64>,
+    /// per field: |φᵀ ∂R/∂p| / (‖φ‖ ‖∂R/∂p‖), the part of the design change that breaks a
+    /// bifurcation into a limit point (≈ 0 for a change that keeps the bifurcation; where it
+    /// is not small the bifurcation load is not differentiable in p). Zero for a limit point.
+    pub symmetry_breaking: Vec<f64>,
+}
+
+/// dλc/dp of the critical point `cp` of the path under reference load `fref` (3n) for each
+/// field.
+///
+/// * Limit point: dλc/dp = φᵀ(∂f_int/∂p)/(φᵀF), φ the critical mode (no solve); that is
+///   −φᵀ(∂R/∂p)/(φᵀF) for the residual R = λF − f_int of the issue (here R = f_int − λF).
+/// * Bifurcation: dλc/dp = −μ_p/μ_λ with μ_p = φᵀ(∂K/∂p + ∂K/∂u[u_p])φ, u_p = −K⁻¹∂R/∂p,
+///   μ_λ = φᵀ ∂K/∂u[u_λ]φ, u_λ = K⁻¹F, φ unit; the solves use the factorization at the
+///   located point (nearly singular along φ) with φ projected out of the right-hand side and
+///   the result.
+pub fn critical_load_gradient(
+    model: &Model,
+    fref: &[f64],
+    cp: &CriticalPoint,
+    fields: &[DesignField],
+) -> Result<CriticalSensitivity> {
+    model.check_state(&cp.state)?;
+    if fref.len() != model.n_dofs() || cp.mode.len() != model.n_dofs() {
+        return Err(Error::InvalidInput(format!(
+            "load vector ({}) and mode ({}) must have {} entries",
+            fref.len(),
+            cp.mode.len(),
+            model.n_dofs()
+        )));
+    }
+    let mut phi = cp.mode.clone();
+    for (g, v) in phi.iter_mut().enumerate() {
+        if model.free_index()[g] == NOT_FREE {
+            *v = 0.0;
+        }
+    }
+    let norm = free_dot(model, &phi, &phi).sqrt();
+    if !(norm > 0.0 && norm.is_finite()) {
+        return Err(Error::InvalidInput("the critical mode is zero".into()));
+    }
+    phi.iter_mut().for_each(|v| *v /= norm);
+    let state = &cp.state;
+    let rps: Vec<Vec<f64>> = fields
+        .iter()
+        .map(|f| residual_design_derivative(model, state, f))
+        .collect();
+    match cp.kind {
+        CriticalKind::Limit => {
+            let phi_f = free_dot(model, &phi, fref);
+            if !(phi_f.abs() > 0.0) {
+                return Err(Error::InvalidInput(
+                    "limit point with a mode orthogonal to the load (φᵀF = 0)".into(),
+                ));
+            }
+            Ok(CriticalSensitivity {
+                kind: cp.kind,
+                load_factor: cp.load_factor,
+                gradient: rps
+                    .iter()
+                    .map(|rp| free_dot(model, &phi, rp) / phi_f)
+                    .collect(),
+                symmetry_breaking: vec![0.0; fields.len()],
+            })
+        }
+        CriticalKind::Bifurcation => {
+            let mut adj = Adjoint::new(model, state)?;
+            let project = |v: &mut Vec<f64>| {
+                let c = free_dot(model, &phi, v);
+                v.iter_mut().zip(&phi).for_each(|(a, p)| *a -= c * p);
+            };
+            let mut f_perp = fref.to_vec();
+            project(&mut f_perp);
+            let mut u_lambda = adj.solve_global(&f_perp);
+            project(&mut u_lambda);
+            let mu_lambda = free_dot(
+                model,
+                &phi,
+                &tangent_state_action(model, state, &u_lambda, &phi),
+            );
+            if !(mu_lambda.abs() > 0.0 && mu_lambda.is_finite()) {
+                return Err(Error::Convergence(
+                    "the zero eigenvalue does not change along the path (∂μ/∂λ = 0): the \
+                     bifurcation load has no derivative"
+                        .into(),
+                ));
+            }
+            let mut gradient = Vec::with_capacity(fields.len());
+            let mut breaking = Vec::with_capacity(fields.len());
+            for (f, rp) in fields.iter().zip(&rps) {
+                let rp_norm = free_dot(model, rp, rp).sqrt();
+                let c = free_dot(model, &phi, rp);
+                breaking.push(if rp_norm > 0.0 {
+                    c.abs() / rp_norm
+                } else {
+                    0.0
+                });
+                let mut rhs = rp.clone();
+                project(&mut rhs);
+                let mut u_p = adj.solve_global(&rhs);
+                u_p.iter_mut().for_each(|v| *v = -*v);
+                project(&mut u_p);
+                let mu_p = free_dot(model, &phi, &tangent_design_action(model, state, f, &phi))
+                    + free_dot(model, &phi, &tangent_state_action(model, state, &u_p, &phi));
+                gradient.push(-mu_p / mu_lambda);
+            }
+            Ok(CriticalSensitivity {
+                kind: cp.kind,
+                load_factor: cp.load_factor,
+                gradient,
+                symmetry_breaking: breaking,
+            })
+        }
+    }
+}
+
+/// Newton tolerances for states whose derivatives are taken (and for the finite-difference
+/// checks of them): the residual to round-off, so a state's error is far below the changes
+/// a design step makes.
+pub fn tight_newton() -> crate::control::NewtonOptions {
+    crate::control::NewtonOptions {
+        tol: 1e-12,
+        tol_disp: 1e-13,
+        max_iter: 40,
+    }
+}
+
+/// The converged state (3n) under the dead load `fref` (load factor 1), by load control with
+/// [`tight_newton`] tolerances.
+pub fn solve_state(model: &Model, fref: &[f64]) -> Result<Vec<f64>> {
+    let ctl = crate::control::load::LoadControl {
+        newton: tight_newton(),
+        ..Default::default()
+    };
+    let path = crate::control::load::solve(model, fref, &ctl).map_err(|f| f.error)?;
+    path.states
+        .last()
+        .cloned()
+        .ok_or_else(|| Error::Convergence("no converged state".into()))
+}
+
+/// The first critical point on the arc-length path of the dead load `fref` (as
+/// `FinRay.max_allowable_force` traces it: first load step 0.1, up to `max_load_factor`,
+/// until |u| of global dof `watch.0` reaches `watch.1`), located to `critical_tol`; None when
+/// the path meets none. Also returns the trace (its states, for the self-contact check).
+pub fn first_critical_point(
+    model: &Model,
+    fref: &[f64],
+    max_load_factor: f64,
+    watch: Option<(usize, f64)>,
+    critical_tol: f64,
+) -> Result<(Option<CriticalPoint>, crate::control::continuation::Trace)> {
+    use crate::control::arclength::{self, ArcLengthControl};
+    use crate::control::critical::CriticalOptions;
+    let ctl = ArcLengthControl {
+        initial_load_step: 0.1,
+        max_load_factor,
+        watch,
+        critical: CriticalOptions {
+            max_critical: Some(1),
+            tol: critical_tol,
+            ..Default::default()
+        },
+        newton: tight_newton(),
+        ..Default::default()
+    };
+    let trace = arclength::solve(model, fref, &ctl).map_err(|f| f.error)?;
+    Ok((trace.critical.first().cloned(), trace))
+}
