@@ -4,6 +4,7 @@
 
 mod contact;
 mod sensing;
+mod sensitivity;
 
 use std::sync::Arc;
 
@@ -513,5 +514,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     sensing::register(m)?;
     contact::register(m)?;
+    sensitivity::register(m)?;
     Ok(())
 }

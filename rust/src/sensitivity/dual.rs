@@ -204,6 +204,7 @@ impl Add<f64> for HD {
 impl Div for HD {
     type Output = Self;
     #[inline]
+    #[allow(clippy::suspicious_arithmetic_impl)]
     fn div(self, o: Self) -> Self {
         self * o.recip()
     }

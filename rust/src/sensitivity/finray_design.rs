@@ -123,6 +123,9 @@ pub struct FinRayDesign {
     node_map: Vec<(Junction, Junction, f64)>,
 }
 
+/// Contact junctions C0..C_{k+1} and back junctions B0..B_{k+1}, with derivative parts.
+type Junctions = (Vec<[HD; 2]>, Vec<[HD; 2]>);
+
 /// Relative margin (times H) of the geometry checks, as in [`crate::finray`].
 const REL_MARGIN: f64 = 1e-9;
 
@@ -269,11 +272,7 @@ impl FinRayDesign {
     /// Junction coordinates (contact C0..C_{k+1}, back B0..B_{k+1}) with ε₁ parts the
     /// derivatives along `seed` (None: values only); checks that each rib meets the back side
     /// strictly between B0 and T and that the back junctions rise.
-    fn junctions(
-        &self,
-        v: &DesignValues,
-        seed: Option<Variable>,
-    ) -> Result<(Vec<[HD; 2]>, Vec<[HD; 2]>)> {
+    fn junctions(&self, v: &DesignValues, seed: Option<Variable>) -> Result<Junctions> {
         let var = |x: f64, me: Variable| HD::new(x, if seed == Some(me) { 1.0 } else { 0.0 }, 0.0);
         let k = self.n_crossbeams();
         let h = HD::c(self.params.height);

@@ -1,0 +1,313 @@
+//! Binding of the design sensitivities (`crate::sensitivity`): one call evaluates a Fin-Ray
+//! design (values of its continuous variables) — compliance at a loaded contact junction,
+//! the first critical load at each requested junction, the material volume — with exact
+//! gradients. Thin: the Python layer (`finray_rs.gradient_opt`) shapes the problem.
+
+use std::time::Instant;
+
+use numpy::ndarray::{Array1, Array2};
+use numpy::IntoPyArray;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use super::to_py_err;
+use crate::contact::selfcheck::SelfContactCheck;
+use crate::error::Error;
+use crate::finray::{Connection, FinRayParams, MemberValues};
+use crate::model::Model;
+use crate::sensitivity::finray_design::{DesignValues, FinRayDesign, Variable};
+use crate::sensitivity::quantities::{
+    critical_load_gradient, first_critical_point, node_sensitivity, solve_state, Adjoint,
+};
+use crate::sensitivity::DesignField;
+
+fn err(py: Python<'_>, e: Error) -> PyErr {
+    to_py_err(py, &e, None, None)
+}
+
+fn params(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<FinRayParams> {
+    let def = FinRayParams::default();
+    let f = |k: &str, v: f64| -> PyResult<f64> { d.get_item(k)?.map_or(Ok(v), |x| x.extract()) };
+    let u =
+        |k: &str, v: usize| -> PyResult<usize> { d.get_item(k)?.map_or(Ok(v), |x| x.extract()) };
+    let mv = |k: &str, v: f64| -> PyResult<MemberValues> {
+        Ok(MemberValues {
+            contact: f(&format!("{k}_contact"), v)?,
+            back: f(&format!("{k}_back"), v)?,
+            ribs: f(&format!("{k}_ribs"), v)?,
+        })
+    };
+    let connection = match d.get_item("connection")? {
+        None => def.connection,
+        Some(v) => match v.extract::<String>()?.as_str() {
+            "rigid" => Connection::Rigid,
+            "simple" => Connection::Simple,
+            o => {
+                return Err(err(
+                    py,
+                    Error::InvalidInput(format!(
+                        "connection must be \"rigid\" or \"simple\", got {o:?}"
+                    )),
+                ))
+            }
+        },
+    };
+    Ok(FinRayParams {
+        height: f("height", def.height)?,
+        width: None,
+        top_angle: Some(f("top_angle", 0.5)?),
+        n_crossbeams: u("n_crossbeams", def.n_crossbeams)?,
+        inclination: 0.0,
+        connection,
+        e: mv("E", def.e.contact)?,
+        b: mv("b", def.b.contact)?,
+        h: MemberValues::uniform(def.h.contact),
+        elems_per_segment: u("elems_per_segment", def.elems_per_segment)?,
+        segment_elems: match d.get_item("segment_elems")? {
+            Some(v) if !v.is_none() => v.extract()?,
+            _ => Vec::new(),
+        },
+    })
+}
+
+fn values(design: &FinRayDesign, d: &Bound<'_, PyDict>) -> PyResult<DesignValues> {
+    let mut v = design.initial_values();
+    let f = |k: &str, x: f64| -> PyResult<f64> { d.get_item(k)?.map_or(Ok(x), |o| o.extract()) };
+    let l = |k: &str, x: &[f64]| -> PyResult<Vec<f64>> {
+        d.get_item(k)?.map_or(Ok(x.to_vec()), |o| o.extract())
+    };
+    v.h_contact = f("h_contact", v.h_contact)?;
+    v.h_back = f("h_back", v.h_back)?;
+    v.h_ribs = l("h_ribs", &v.h_ribs)?;
+    v.rib_heights = l("rib_heights", &v.rib_heights)?;
+    v.top_angle = f("top_angle", v.top_angle)?;
+    v.inclination = f("inclination", v.inclination)?;
+    Ok(v)
+}
+
+/// Material volume Σ A_e L0_e [m³] and its gradient for each field (dA = dEA/E).
+fn volume(model: &Model, e: &[f64], fields: &[DesignField]) -> (f64, Vec<f64>) {
+    let mut vol = 0.0;
+    let mut grad = vec![0.0; fields.len()];
+    for (k, el) in model.elements().iter().enumerate() {
+        let a = el.section.ea / e[k];
+        let g = &el.geometry;
+        vol += a * g.l0;
+        let [n1, n2] = el.nodes;
+        for (gi, f) in grad.iter_mut().zip(fields) {
+            let ddx = f.dx[n2][0] - f.dx[n1][0];
+            let ddy = f.dx[n2][1] - f.dx[n1][1];
+            let dl = (g.dx0 * ddx + g.dy0 * ddy) / g.l0;
+            *gi += f.dea[k] / e[k] * g.l0 + a * dl;
+        }
+    }
+    (vol, grad)
+}
+
+/// Evaluate a Fin-Ray design with exact gradients (see `finray_rs.gradient_opt`).
+///
+/// `params`: fixed data (height, n_crossbeams, connection, E_/b_ + contact/back/ribs,
+/// elems_per_segment, segment_elems); `values`: h_contact, h_back, h_ribs (k), rib_heights
+/// (k), top_angle, inclination (SI); `variables`: names of the gradient's columns
+/// (h_contact, h_back, h_rib<j>, y_rib<j>, top_angle, inclination); `load_node`: contact
+/// junction i of the compliance under `force` [N] along +x (0: none); `critical_nodes`:
+/// junctions whose first critical load (reference 1 N, up to `max_force` N, until |u| of the
+/// node reaches the height) is wanted.
+#[pyfunction]
+#[pyo3(signature = (params, values, variables, load_node, force, critical_nodes, max_force=100.0, critical_tol=1e-12))]
+#[allow(clippy::too_many_arguments)]
+fn finray_design_evaluate<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyDict>,
+    values: &Bound<'py, PyDict>,
+    variables: Vec<String>,
+    load_node: usize,
+    force: f64,
+    critical_nodes: Vec<usize>,
+    max_force: f64,
+    critical_tol: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p = self::params(py, params)?;
+    let design = FinRayDesign::new(&p).map_err(|e| err(py, e))?;
+    let v = self::values(&design, values)?;
+    let k = design.n_crossbeams();
+    let vars: Vec<Variable> = variables
+        .iter()
+        .map(|n| Variable::parse(n, k))
+        .collect::<Result<_, _>>()
+        .map_err(|e| err(py, e))?;
+    for &i in critical_nodes.iter().chain(std::iter::once(&load_node)) {
+        if i > k + 1 {
+            return Err(err(
+                py,
+                Error::InvalidInput(format!(
+                    "contact junction {i} does not exist (0..{})",
+                    k + 1
+                )),
+            ));
+        }
+    }
+    if !(force.is_finite() && force > 0.0 && max_force.is_finite() && max_force > 0.0) {
+        return Err(err(
+            py,
+            Error::InvalidInput(format!(
+                "force ({force}) and max_force ({max_force}) must be finite and > 0 N"
+            )),
+        ));
+    }
+    struct Crit {
+        node: usize,
+        found: bool,
+        force: f64,
+        kind: &'static str,
+        gradient: Vec<f64>,
+        breaking: Vec<f64>,
+        self_contact: Option<(f64, f64)>,
+    }
+    type Out = (
+        crate::finray::FinRayMesh,
+        (f64, Vec<f64>),
+        Option<([f64; 3], Vec<[f64; 3]>, f64, Vec<f64>)>,
+        Vec<Crit>,
+        [f64; 3],
+    );
+    let run = || -> Result<Out, Error> {
+        let mesh = design.mesh(&v)?;
+        let model = Model::new(mesh.model_spec())?;
+        let fields = design.fields(&v, &vars)?;
+        let vol = volume(&model, &mesh.e, &fields);
+        let mut times = [0.0; 3];
+        let load = |i: usize, f: f64| {
+            let mut r = vec![0.0; model.n_dofs()];
+            r[3 * mesh.contact_junctions[i]] = f;
+            r
+        };
+        let disp = if load_node > 0 {
+            let t = Instant::now();
+            let state = solve_state(&model, &load(load_node, force))?;
+            times[0] = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let mut adj = Adjoint::new(&model, &state)?;
+            let ns = node_sensitivity(&mut adj, mesh.contact_junctions[load_node], &fields)?;
+            let (mag, g) = ns.magnitude();
+            times[1] = t.elapsed().as_secs_f64();
+            Some((
+                ns.value,
+                ns.gradient.clone(),
+                mag / force,
+                g.iter().map(|x| x / force).collect(),
+            ))
+        } else {
+            None
+        };
+        let thickness: Vec<f64> = mesh
+            .area
+            .iter()
+            .zip(&mesh.inertia)
+            .map(|(a, i)| (12.0 * i / a).sqrt())
+            .collect();
+        let check = SelfContactCheck::new(&model, &thickness, Some(0.0));
+        let t = Instant::now();
+        let mut crits = Vec::new();
+        for &i in &critical_nodes {
+            let node = mesh.contact_junctions[i];
+            let f = load(i, 1.0);
+            let (cp, trace) = first_critical_point(
+                &model,
+                &f,
+                max_force,
+                Some((3 * node, p.height)),
+                critical_tol,
+            )?;
+            // the first self-contact on the rising, stable part of the path before the
+            // critical point (as FinRay.max_allowable_force screens it), as a bracket
+            let lam_c = cp.as_ref().map_or(f64::INFINITY, |c| c.load_factor);
+            let mut sc = None;
+            let path = &trace.path;
+            for s in 1..path.states.len() {
+                let lam = path.load_factors[s];
+                if lam <= path.load_factors[s - 1]
+                    || lam > lam_c
+                    || path.negative_pivots[s].is_some_and(|n| n != 0)
+                {
+                    break;
+                }
+                if check.check(&model, &path.states[s]).is_some() {
+                    sc = Some((path.load_factors[s - 1], lam));
+                    break;
+                }
+            }
+            let mut c = Crit {
+                node: i,
+                found: cp.is_some(),
+                force: lam_c,
+                kind: "none",
+                gradient: vec![f64::NAN; vars.len()],
+                breaking: vec![f64::NAN; vars.len()],
+                self_contact: sc,
+            };
+            if let Some(cp) = cp {
+                let s = critical_load_gradient(&model, &f, &cp, &fields)?;
+                c.kind = s.kind.as_str();
+                c.gradient = s.gradient;
+                c.breaking = s.symmetry_breaking;
+            }
+            crits.push(c);
+        }
+        times[2] = t.elapsed().as_secs_f64();
+        Ok((mesh, vol, disp, crits, times))
+    };
+    let (mesh, vol, disp, crits, times) = py.detach(run).map_err(|e| err(py, e))?;
+    let out = PyDict::new(py);
+    let nv = vars.len();
+    out.set_item("variables", PyList::new(py, vars.iter().map(|v| v.name()))?)?;
+    let nn = mesh.nodes.len();
+    let shape =
+        |e: numpy::ndarray::ShapeError| pyo3::exceptions::PyRuntimeError::new_err(e.to_string());
+    out.set_item(
+        "nodes",
+        Array2::from_shape_vec((nn, 2), mesh.nodes.concat())
+            .map_err(shape)?
+            .into_pyarray(py),
+    )?;
+    out.set_item("width", mesh.width)?;
+    out.set_item("volume", vol.0)?;
+    out.set_item("volume_gradient", Array1::from_vec(vol.1).into_pyarray(py))?;
+    if let Some((value, grad, c, cg)) = disp {
+        out.set_item(
+            "displacement",
+            Array1::from_vec(value.to_vec()).into_pyarray(py),
+        )?;
+        out.set_item(
+            "displacement_jacobian",
+            Array2::from_shape_fn((3, nv), |(r, j)| grad[j][r]).into_pyarray(py),
+        )?;
+        out.set_item("compliance", c)?;
+        out.set_item("compliance_gradient", Array1::from_vec(cg).into_pyarray(py))?;
+    }
+    let list = PyList::empty(py);
+    for c in crits {
+        let d = PyDict::new(py);
+        d.set_item("node", c.node)?;
+        d.set_item("found", c.found)?;
+        d.set_item("force", c.force)?;
+        d.set_item("kind", c.kind)?;
+        d.set_item("gradient", Array1::from_vec(c.gradient).into_pyarray(py))?;
+        d.set_item(
+            "symmetry_breaking",
+            Array1::from_vec(c.breaking).into_pyarray(py),
+        )?;
+        d.set_item("self_contact", c.self_contact)?;
+        list.append(d)?;
+    }
+    out.set_item("critical", list)?;
+    out.set_item("time_solve", times[0])?;
+    out.set_item("time_adjoint", times[1])?;
+    out.set_item("time_critical", times[2])?;
+    Ok(out)
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(finray_design_evaluate, m)?)?;
+    Ok(())
+}
