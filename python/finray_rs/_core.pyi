@@ -20,6 +20,7 @@ __all__ = [
     "solve_prescribed",
     "solve_contact",
     "self_contact",
+    "finray_design_evaluate",
 ]
 
 __version__: str
@@ -212,3 +213,17 @@ def self_contact(
 ) -> tuple[int, str, int, int, int, float, float] | None:
     """The first of states (k, n, 3) in self-contact: (state, kind, element a, element b,
     node, distance [m], allowed [m]), or None."""
+
+def finray_design_evaluate(
+    params: dict[str, Any], values: dict[str, Any], variables: list[str], load_node: int,
+    force: float, critical_nodes: list[int], max_force: float = 100.0,
+    critical_tol: float = 1e-12,
+) -> dict[str, Any]:
+    """A Fin-Ray design (rust/src/sensitivity) with exact gradients over ``variables``
+    (h_contact, h_back, h_rib<j>, y_rib<j>, top_angle, inclination; SI): "compliance" [m/N]
+    at contact junction ``load_node`` under ``force`` [N] and its "compliance_gradient"
+    (nv,), "displacement" (3,) and "displacement_jacobian" (3, nv), "volume" [m^3] and its
+    gradient, "critical": per junction of ``critical_nodes`` a dict (found, force [N],
+    kind, gradient (nv,), symmetry_breaking (nv,), self_contact: None or a dict (force [N],
+    gradient (nv,), kind "members"/"below-base") when members touch before the critical point), "nodes" (n, 2) [m], "width" [m], and the times [s] "time_solve",
+    "time_adjoint", "time_critical"; see finray_rs.gradient_opt."""

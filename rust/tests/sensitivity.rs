@@ -304,3 +304,82 @@ fn bifurcation_load_gradient_equals_central_differences_on_a_column() {
     assert!((ei * g[0] + ea * g[1] - lc).abs() < 1e-9 * lc, "{g:?}");
     assert!((l * g[2] + 2.0 * ei * g[0]).abs() < 1e-9 * lc, "{g:?}");
 }
+
+/// The grid's optimum (k = 2, top angle 40°, inclination −10°, rigid, 0.8 mm): under a force
+/// at junction 2 its members touch (at ≈ 1.78 N) before any critical point. The gradient of
+/// that self-contact load against central differences of its value found independently:
+/// bisection on load-controlled solves from the unloaded state, judged by
+/// `contact::selfcheck::SelfContactCheck`.
+#[test]
+fn self_contact_load_gradient_equals_central_differences() {
+    use finray_rs::contact::selfcheck::SelfContactCheck;
+    use finray_rs::sensitivity::selfcontact::{self_contact_load, GapFunction};
+    let p = FinRayParams {
+        n_crossbeams: 2,
+        top_angle: Some(40f64.to_radians()),
+        elems_per_segment: 8,
+        h: finray_rs::finray::MemberValues::uniform(0.8e-3),
+        ..FinRayParams::default()
+    };
+    let d = FinRayDesign::new(&p).unwrap();
+    let mut v = d.initial_values();
+    v.inclination = (-10f64).to_radians();
+    let vars = d.all_variables();
+    let thickness = |m: &finray_rs::finray::FinRayMesh| -> Vec<f64> {
+        m.area
+            .iter()
+            .zip(&m.inertia)
+            .map(|(a, i)| (12.0 * i / a).sqrt())
+            .collect()
+    };
+    // independent reference: bisection of "in contact?" on load-controlled solves
+    let reference = |vals: &DesignValues| -> f64 {
+        let mesh = d.mesh(vals).unwrap();
+        let m = Model::new(mesh.model_spec()).unwrap();
+        let f = point_load(&m, mesh.contact_junctions[2], 1.0);
+        let check = SelfContactCheck::new(&m, &thickness(&mesh), Some(0.0));
+        let touches = |lam: f64| {
+            let fl: Vec<f64> = f.iter().map(|x| x * lam).collect();
+            check.check(&m, &solve_state(&m, &fl).unwrap()).is_some()
+        };
+        let (mut lo, mut hi) = (1.0, 2.5);
+        assert!(!touches(lo) && touches(hi));
+        while hi - lo > 1e-14 * hi {
+            let mid = 0.5 * (lo + hi);
+            if touches(mid) {
+                hi = mid
+            } else {
+                lo = mid
+            }
+        }
+        lo
+    };
+    let mesh = d.mesh(&v).unwrap();
+    let model = Model::new(mesh.model_spec()).unwrap();
+    let node = mesh.contact_junctions[2];
+    let f = point_load(&model, node, 1.0);
+    let gapf = GapFunction::new(&model, &thickness(&mesh), Some(0.0));
+    let state_lo = solve_state(&model, &f.iter().map(|x| x * 1.0).collect::<Vec<_>>()).unwrap();
+    let fields = d.fields(&v, &vars).unwrap();
+    let s = self_contact_load(&model, &f, &gapf, 1.0, &state_lo, 2.5, &fields).unwrap();
+    let r0 = reference(&v);
+    assert!(
+        (s.load_factor - r0).abs() < 1e-12 * r0,
+        "{} vs {r0}",
+        s.load_factor
+    );
+    assert!((r0 - 1.78).abs() < 0.01, "{r0}");
+    let fd: Vec<f64> = vars
+        .iter()
+        .map(|&var| {
+            let h = step(var, &v);
+            let at = |x: f64| {
+                let mut vv = v.clone();
+                vv.set(var, x);
+                reference(&vv)
+            };
+            (at(v.get(var) + h) - at(v.get(var) - h)) / (2.0 * h)
+        })
+        .collect();
+    assert_agree("self-contact load", &vars, &v, &s.gradient, &fd, 1e-6);
+}

@@ -11,7 +11,6 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use super::to_py_err;
-use crate::contact::selfcheck::SelfContactCheck;
 use crate::error::Error;
 use crate::finray::{Connection, FinRayParams, MemberValues};
 use crate::model::Model;
@@ -19,6 +18,7 @@ use crate::sensitivity::finray_design::{DesignValues, FinRayDesign, Variable};
 use crate::sensitivity::quantities::{
     critical_load_gradient, first_critical_point, node_sensitivity, solve_state, Adjoint,
 };
+use crate::sensitivity::selfcontact::{self_contact_load, GapFunction, GapKind};
 use crate::sensitivity::DesignField;
 
 fn err(py: Python<'_>, e: Error) -> PyErr {
@@ -162,7 +162,8 @@ fn finray_design_evaluate<'py>(
         kind: &'static str,
         gradient: Vec<f64>,
         breaking: Vec<f64>,
-        self_contact: Option<(f64, f64)>,
+        /// (load factor, gradient, kind)
+        self_contact: Option<(f64, Vec<f64>, &'static str)>,
     }
     type Out = (
         crate::finray::FinRayMesh,
@@ -206,7 +207,7 @@ fn finray_design_evaluate<'py>(
             .zip(&mesh.inertia)
             .map(|(a, i)| (12.0 * i / a).sqrt())
             .collect();
-        let check = SelfContactCheck::new(&model, &thickness, Some(0.0));
+        let gapf = GapFunction::new(&model, &thickness, Some(0.0));
         let t = Instant::now();
         let mut crits = Vec::new();
         for &i in &critical_nodes {
@@ -232,8 +233,22 @@ fn finray_design_evaluate<'py>(
                 {
                     break;
                 }
-                if check.check(&model, &path.states[s]).is_some() {
-                    sc = Some((path.load_factors[s - 1], lam));
+                if gapf.gap(&model, &path.states[s]).value < 0.0 {
+                    let lo = path.load_factors[s - 1];
+                    let r = self_contact_load(
+                        &model,
+                        &f,
+                        &gapf,
+                        lo,
+                        &path.states[s - 1],
+                        lam,
+                        &fields,
+                    )?;
+                    let kind = match r.kind {
+                        GapKind::Members { .. } => "members",
+                        GapKind::BelowBase { .. } => "below-base",
+                    };
+                    sc = Some((r.load_factor, r.gradient, kind));
                     break;
                 }
             }
@@ -297,7 +312,16 @@ fn finray_design_evaluate<'py>(
             "symmetry_breaking",
             Array1::from_vec(c.breaking).into_pyarray(py),
         )?;
-        d.set_item("self_contact", c.self_contact)?;
+        match c.self_contact {
+            None => d.set_item("self_contact", py.None())?,
+            Some((lam, g, kind)) => {
+                let sd = PyDict::new(py);
+                sd.set_item("force", lam)?;
+                sd.set_item("gradient", Array1::from_vec(g).into_pyarray(py))?;
+                sd.set_item("kind", kind)?;
+                d.set_item("self_contact", sd)?;
+            }
+        }
         list.append(d)?;
     }
     out.set_item("critical", list)?;

@@ -28,6 +28,7 @@ pub mod dual;
 pub mod element;
 pub mod finray_design;
 pub mod quantities;
+pub mod selfcontact;
 
 /// First derivatives of the model's inputs with respect to one design variable.
 #[derive(Clone, Debug, PartialEq)]
