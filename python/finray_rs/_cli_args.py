@@ -210,6 +210,12 @@ def _add_optimize(sub) -> None:
     p.add_argument("--out", default="finray_optimize", metavar="DIR", help="report folder (default finray_optimize)")
     p.add_argument("--no-plot", action="store_true", help="no tradeoff.png (no matplotlib needed)")
     p.add_argument("--quiet", action="store_true", help="no progress bar (it is drawn only on a terminal)")
+    p.add_argument("--method", choices=("grid", "gradient"), default="grid",
+                   help="grid search (default) or SLSQP with exact gradients (finray_rs.gradient_opt)")
+    p.add_argument("--starts", type=bounded_int(1, 100), default=3, metavar="N",
+                   help="--method gradient: starts per (k, connection) (default 3)")
+    p.add_argument("--pareto", type=bounded_int(0, 50), default=0, metavar="N",
+                   help="--method gradient: N bounds of an epsilon-constraint Pareto front (default 0: none)")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -152,6 +152,10 @@ QUICK_GRID: dict[str, list] = {"n_crossbeams": [3, 4], "inclination": [math.radi
 
 def optimize_command(args: Namespace) -> int:
     """``finray optimize``: the most compliant finger whose maximum allowable force >= a bound."""
+    if getattr(args, "method", "grid") == "gradient":
+        from .gradient_opt import gradient_command
+
+        return gradient_command(args)
     from concurrent.futures import ProcessPoolExecutor
 
     from .errors import FinrayError

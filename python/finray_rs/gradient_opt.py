@@ -48,6 +48,7 @@ __all__ = [
     "optimize_gradient",
     "pareto_front_eps",
     "grid_bounds",
+    "describe",
 ]
 
 #: default density of the printed material (TPU) [kg/m³]
@@ -526,3 +527,78 @@ def describe(run: RunResult) -> str:
         else:
             parts.append(f"{v}={math.degrees(x):.2f} deg")
     return ", ".join(parts)
+
+
+def gradient_command(args) -> int:
+    """``finray optimize --method gradient``: the report of :func:`optimize_gradient` on the
+    command's problem (same node, force, bound and elements as the grid; the grid's ranges as
+    bounds) in ``args.out``/optimize.md."""
+    import os
+
+    from ._cli_commands import error
+    from .errors import FinRayError
+    from .study import Progress
+
+    ks, conns = ((2, 3), ("rigid",)) if args.quick else ((2, 3, 4, 5, 6), ("rigid", "simple"))
+    if args.node > min(ks):
+        return error(f"--node {args.node}: the search has fingers with only {min(ks)} crossbeams; "
+                     f"use a contact junction in 1..{min(ks)}")
+    starts = getattr(args, "starts", 3)
+    progress = Progress(len(ks) * len(conns), "discrete choices", enabled=not args.quiet)
+    try:
+        if args.workers > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(args.workers) as ex:
+                res = optimize_gradient(args.min_allowable, node=args.node, force=args.force, ks=ks,
+                                        connections=conns, starts=starts, elems_per_segment=args.elems,
+                                        executor=ex, progress=progress)
+        else:
+            res = optimize_gradient(args.min_allowable, node=args.node, force=args.force, ks=ks,
+                                    connections=conns, starts=starts, elems_per_segment=args.elems,
+                                    progress=progress)
+        front = []
+        if res.best is not None and getattr(args, "pareto", 0):
+            b = res.best
+            prob = DesignProblem(n_crossbeams=b.n_crossbeams, connection=b.connection, node=args.node,
+                                 force=args.force, min_allowable=args.min_allowable, elems_per_segment=args.elems)
+            levels = np.linspace(0.5 * args.min_allowable, 2.0 * args.min_allowable, int(args.pareto))
+            front = pareto_front_eps(prob, levels, starts=max(1, starts - 1))
+    except FinRayError as exc:
+        return error(str(exc))
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as exc:
+        return error(f"cannot write the report to {args.out}: {exc}")
+    lines = [f"# Most compliant finger with maximum allowable force >= {args.min_allowable:g} N (gradient)", "",
+             f"SLSQP with exact gradients, {starts} starts for each of k in {list(ks)} x {list(conns)}; "
+             f"compliance |d|/F [mm/N] at node {args.node} under {args.force:g} N; {args.elems} elements per "
+             f"segment; {res.forward_solves} designs solved ({res.traces} arc-length traces) in {res.time:.1f} s.", ""]
+    if res.best is None:
+        lines.append("No run reached a feasible design.")
+    else:
+        b = res.best
+        lines += [f"**Optimum**: {describe(b)}: compliance {b.compliance * 1e3:.2f} mm/N, maximum allowable force "
+                  f"{b.allowable:.3f} N (node {b.allowable_node}, {b.allowable_kind}).", "",
+                  "Active constraints: " + ("; ".join(b.active) if b.active else "none") + ".", "",
+                  "## Convergence of the best run", "", "| iteration | compliance [mm/N] | max. violation | allowable [N] |",
+                  "|---|---|---|---|"]
+        lines += [f"| {i} | {h['compliance'] * 1e3:.3f} | {h['violation']:.2e} | {h['allowable']:.3f} |"
+                  for i, h in enumerate(b.history)]
+    lines += ["", "## Runs", "", "| k | connection | compliance [mm/N] | allowable [N] | kind | feasible | iterations | "
+              "designs solved |", "|---|---|---|---|---|---|---|---|"]
+    for r in res.runs:
+        lines.append(f"| {r.n_crossbeams} | {r.connection} | {r.compliance * 1e3:.2f} | {r.allowable:.3f} | "
+                     f"{r.allowable_kind} | {r.feasible} | {r.iterations} | {r.evaluations} |")
+    if front:
+        lines += ["", "## Pareto front (epsilon-constraint: most compliant with allowable force >= epsilon)", "",
+                  "| epsilon [N] | compliance [mm/N] | allowable [N] | design |", "|---|---|---|---|"]
+        for eps, r in front:
+            lines.append(f"| {eps:.3f} | " + ("no feasible run | | |" if r is None else
+                         f"{r.compliance * 1e3:.2f} | {r.allowable:.3f} | {describe(r)} |"))
+    path = os.path.join(args.out, "optimize.md")
+    with open(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+    print("\n".join(lines[:7]))
+    print(f"\nwrote {os.path.abspath(path)}")
+    return 0

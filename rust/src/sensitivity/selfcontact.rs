@@ -232,7 +232,7 @@ pub fn self_contact_load(
             break;
         }
         let mut next = lam - g.value / slope;
-        if !(next > a && next < b) || !slope.is_finite() {
+        if !(next > a && next < b && slope.is_finite()) {
             next = 0.5 * (a + b);
         }
         lam = next;
