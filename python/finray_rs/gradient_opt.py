@@ -311,7 +311,8 @@ class DesignEvaluator:
 
 @dataclass
 class RunResult:
-    """One SLSQP run: start and end points (variables, SI), success and message, the
+    """One SLSQP run: start and end points (variables, SI; the end is SLSQP's final point, or
+    the best feasible iterate when that one violates a constraint), success and message, the
     compliance [m/N], the allowable force [N] (node, kind), the active constraints (names,
     |g| ≤ 1e-4 scaled), feasibility (all constraints ≥ −1e-6 and no self-contact below the
     bound), the history (per iteration: compliance [m/N], max violation, allowable [N]) and
@@ -403,11 +404,15 @@ def _run(ev: DesignEvaluator, z0, minimize, maxiter, ftol) -> RunResult:
     def fg(z):
         return -safe(z)["compliance_grad"] / c0
 
+    best_feasible: list = []  # [compliance, z] of the best feasible iterate
+
     def record(z):
         e = safe(z)
         g = ev.constraints(z)[0]
-        history.append({"compliance": e["compliance"], "violation": float(max(0.0, -g.min())) if len(g) else 0.0,
-                        "allowable": ev.allowable(e)[0]})
+        viol = float(max(0.0, -g.min())) if len(g) else 0.0
+        history.append({"compliance": e["compliance"], "violation": viol, "allowable": ev.allowable(e)[0]})
+        if viol <= 1e-6 and (not best_feasible or e["compliance"] > best_feasible[0]):
+            best_feasible[:] = [e["compliance"], np.array(z, float)]
 
     record(z0)
     cons = [{"type": "ineq", "fun": lambda z: ev.constraints(z)[0], "jac": lambda z: ev.constraints(z)[1]}]
@@ -417,6 +422,16 @@ def _run(ev: DesignEvaluator, z0, minimize, maxiter, ftol) -> RunResult:
     except _Failed as exc:
         return _failed_run(ev, z0, f"a trial design could not be solved: {exc}", history)
     z = np.clip(res.x, 0.0, 1.0)
+    message = str(res.message)
+    try:
+        record(z)
+    except _Failed as exc:
+        return _failed_run(ev, z0, f"the final design could not be solved: {exc}", history)
+    if history[-1]["violation"] > 1e-6 and best_feasible:
+        # the first critical load can jump where a fold appears or vanishes, and SLSQP may end
+        # on an infeasible point: report the best feasible iterate met on the way
+        z = best_feasible[1]
+        message += " (final iterate infeasible: the best feasible iterate is reported)"
     e = ev.evaluate(z)
     g, _, names = ev.constraints(z)
     allow, node, kind = ev.allowable(e)
@@ -425,7 +440,7 @@ def _run(ev: DesignEvaluator, z0, minimize, maxiter, ftol) -> RunResult:
     active += [f"{v} at its {'lower' if zi <= 1e-9 else 'upper'} bound" for v, zi in zip(p.variables, z)
                if zi <= 1e-9 or zi >= 1 - 1e-9]
     return RunResult(p.n_crossbeams, p.connection, tuple(p.variables), ev.x_of(z0), ev.x_of(z), bool(res.success),
-                     str(res.message), e["compliance"], allow, node, kind, active, feasible, history,
+                     message, e["compliance"], allow, node, kind, active, feasible, history,
                      int(res.nit), ev.forward_solves - n_eval0, e["mass"])
 
 

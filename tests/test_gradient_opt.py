@@ -1,0 +1,186 @@
+"""Exact design gradients through the bindings against central differences of the forward
+solve, cross-checks with the independent Python paths (FinRay.solve, the grid's
+evaluate_tradeoff with FinRay.max_allowable_force), and the gradient optimizer."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from finray_rs import FinRay, _core
+from finray_rs.errors import GeometryError, OptionsError
+from finray_rs.gradient_opt import DesignEvaluator, DesignProblem, optimize_design, optimize_gradient
+from finray_rs.optimize import evaluate_tradeoff
+
+pytest.importorskip("scipy")
+
+
+def _params(k, connection, elems=4):
+    return {"n_crossbeams": k, "connection": connection, "elems_per_segment": elems}
+
+
+def _vars(k):
+    return (["h_contact", "h_back"] + [f"h_rib{j}" for j in range(1, k + 1)]
+            + [f"y_rib{j}" for j in range(1, k + 1)] + ["top_angle", "inclination"])
+
+
+def _set(vals, name, x):
+    v = {**vals, "h_ribs": list(vals["h_ribs"]), "rib_heights": list(vals["rib_heights"])}
+    if name.startswith("h_rib"):
+        v["h_ribs"][int(name[5:]) - 1] = x
+    elif name.startswith("y_rib"):
+        v["rib_heights"][int(name[5:]) - 1] = x
+    else:
+        v[name] = x
+    return v
+
+
+def _get(vals, name):
+    if name.startswith("h_rib"):
+        return vals["h_ribs"][int(name[5:]) - 1]
+    if name.startswith("y_rib"):
+        return vals["rib_heights"][int(name[5:]) - 1]
+    return vals[name]
+
+
+def _step(name, vals):
+    return 1e-5 * _get(vals, name) if name.startswith("h_") else (1e-7 if name.startswith("y_") else 1e-5)
+
+
+def _agree(names, vals, exact, fd, rtol):
+    """Scaled relative agreement (each derivative times its variable's typical size)."""
+    s = np.array([_step(n, vals) * 1e5 for n in names])
+    e, f = np.asarray(exact) * s, np.asarray(fd) * s
+    big = np.abs(f).max()
+    assert big > 0
+    err = np.abs(e - f) / np.maximum(np.abs(f), 1e-3 * big)
+    assert err.max() <= rtol, {n: (a, b, r) for n, a, b, r in zip(names, exact, fd, err)}
+
+
+designs = st.fixed_dictionaries({
+    "k": st.integers(2, 4),
+    "connection": st.sampled_from(["rigid", "simple"]),
+    "h": st.lists(st.floats(0.8e-3, 1.3e-3), min_size=6, max_size=6),
+    "dy": st.lists(st.floats(-0.15, 0.15), min_size=4, max_size=4),
+    "top": st.floats(25.0, 40.0),
+    "incl": st.floats(-8.0, 8.0),
+    "node": st.integers(1, 4),
+})
+
+
+def _values(d):
+    k = d["k"]
+    gap = 0.072 / (k + 1)
+    return {"h_contact": d["h"][0], "h_back": d["h"][1], "h_ribs": d["h"][2:2 + k],
+            "rib_heights": [(j + 1) * gap + d["dy"][j] * gap for j in range(k)],
+            "top_angle": math.radians(d["top"]), "inclination": math.radians(d["incl"])}
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(designs)
+def test_compliance_and_volume_gradients_equal_central_differences(d):
+    k, node = d["k"], min(d["node"], d["k"])
+    params, vals, names = _params(k, d["connection"]), _values(d), _vars(k)
+    r = _core.finray_design_evaluate(params, vals, names, node, 0.4, [])
+
+    def at(name, x):
+        return _core.finray_design_evaluate(params, _set(vals, name, x), names, node, 0.4, [])
+
+    fd_c, fd_v = [], []
+    for n in names:
+        h = _step(n, vals)
+        p, m = at(n, _get(vals, n) + h), at(n, _get(vals, n) - h)
+        fd_c.append((p["compliance"] - m["compliance"]) / (2 * h))
+        fd_v.append((p["volume"] - m["volume"]) / (2 * h))
+    _agree(names, vals, r["compliance_gradient"], fd_c, 1e-6)
+    _agree(names, vals, r["volume_gradient"], fd_v, 1e-6)
+
+
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(designs)
+def test_allowable_force_gradient_equals_central_differences(d):
+    """Critical load (limit point) or self-contact load, whichever comes first, at one junction;
+    Richardson-extrapolated central differences (the located point's small error would swamp a
+    tiny step)."""
+    k, node = d["k"], min(d["node"], d["k"])
+    params, vals, names = _params(k, d["connection"]), _values(d), _vars(k)
+
+    def allow(v):
+        c = _core.finray_design_evaluate(params, v, names, 0, 0.4, [node])["critical"][0]
+        if c["self_contact"] is not None:
+            return c["self_contact"]["force"], np.asarray(c["self_contact"]["gradient"]), "self-contact"
+        return c["force"], np.asarray(c["gradient"]), c["kind"]
+
+    f0, g0, kind = allow(vals)
+    if not math.isfinite(f0):
+        return  # no critical point up to 100 N or one finger height of travel
+    fd = []
+    for n in names:
+        h = 20 * _step(n, vals)
+
+        def central(hh):
+            return (allow(_set(vals, n, _get(vals, n) + hh))[0] - allow(_set(vals, n, _get(vals, n) - hh))[0]) / (2 * hh)
+
+        fd.append((4 * central(h) - central(2 * h)) / 3)
+    _agree(names, vals, g0, fd, 1e-6)
+
+
+def test_values_equal_the_independent_python_paths_on_the_grid_optimum():
+    """The grid's best design (72.1 mm/N at 1.78 N, self-contact at node 2): the compliance
+    equals FinRay.solve's, the allowable force FinRay.max_allowable_force's (bisection to 1e-8)."""
+    design = dict(n_crossbeams=2, top_angle=math.radians(40), inclination=math.radians(-10), connection="rigid",
+                  h_ribs=0.0008, h_sides=0.0008)
+    grid = evaluate_tradeoff(design)
+    ev = DesignEvaluator(DesignProblem(n_crossbeams=2, connection="rigid"))
+    e = ev.evaluate([0.0, 0.0, 1.0, 0.0])
+    assert np.allclose(ev.x_of([0, 0, 1, 0]), [0.8e-3, 0.8e-3, math.radians(40), math.radians(-10)])
+    assert abs(e["compliance"] - grid["compliance"]) <= 1e-12 * grid["compliance"]
+    allow, node, kind = ev.allowable(e)
+    assert (node, kind) == (grid["allowable_node"], grid["kind"]) == (2, "self-contact")
+    assert abs(allow - grid["allowable"]) <= 2e-8 * allow
+    f = FinRay(n_crossbeams=2, top_angle=math.radians(40), inclination=math.radians(-10), h=0.0008,
+               elems_per_segment=8)
+    d = f.solve(2, 0.4).displacement(f.node(2))
+    assert abs(e["compliance"] - d / 0.4) <= 1e-9 * e["compliance"]
+
+
+def test_gradient_optimizer_reaches_the_grid_optimum_with_far_fewer_solves():
+    runs = optimize_design(DesignProblem(n_crossbeams=2, connection="rigid", min_allowable=1.5), starts=2)
+    best = max((r for r in runs if r.feasible), key=lambda r: r.compliance)
+    assert best.compliance >= 0.0721 and best.allowable >= 1.5
+    assert sum(r.evaluations for r in runs) <= 2250 // 20
+    assert best.history[-1]["compliance"] == pytest.approx(best.compliance)
+    assert any("lower bound" in a for a in best.active)
+
+
+def test_per_rib_variables_and_printability_constraints_hold_at_the_optimum():
+    p = DesignProblem(n_crossbeams=2, connection="rigid", min_allowable=1.5, node=2,
+                      variables=("h_sides", "h_rib1", "h_rib2", "y_rib1", "y_rib2", "top_angle", "inclination"))
+    ev = DesignEvaluator(p)
+    runs = optimize_design(p, starts=2, maxiter=40, evaluator=ev)
+    ok = [r for r in runs if r.feasible]
+    assert ok, [r.message for r in runs]
+    for r in ok:
+        g, _, names = ev.constraints(ev.evaluate((r.x - ev.lo) / (ev.hi - ev.lo)))
+        assert np.all(g >= -1e-6), dict(zip(names, g))
+        assert any(n.startswith("rib gap") for n in names)
+        assert all(x >= 0.8e-3 - 1e-15 for v, x in zip(r.variables, r.x) if v.startswith("h_"))
+        assert r.allowable >= 1.5 * (1 - 1e-6)
+        assert r.compliance > r.history[0]["compliance"]
+
+
+def test_bad_problems_are_named_errors():
+    with pytest.raises(OptionsError):
+        DesignProblem(n_crossbeams=2, variables=("h_rib3",))
+    with pytest.raises(OptionsError):
+        DesignProblem(n_crossbeams=2, connection="glued")
+    with pytest.raises(OptionsError):
+        optimize_gradient(1.5, node=3, ks=(2,))
+    with pytest.raises(GeometryError):
+        _core.finray_design_evaluate(_params(2, "rigid"), {"rib_heights": [0.03, 0.02]}, ["h_contact"], 1, 0.4, [])
+    with pytest.raises(ValueError):
+        _core.finray_design_evaluate(_params(2, "rigid"), {}, ["thickness"], 1, 0.4, [])
