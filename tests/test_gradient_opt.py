@@ -165,7 +165,7 @@ def test_per_rib_variables_and_printability_constraints_hold_at_the_optimum():
     ok = [r for r in runs if r.feasible]
     assert ok, [r.message for r in runs]
     for r in ok:
-        g, _, names = ev.constraints(ev.evaluate((r.x - ev.lo) / (ev.hi - ev.lo)))
+        g, _, names = ev.constraints((r.x - ev.lo) / (ev.hi - ev.lo))
         assert np.all(g >= -1e-6), dict(zip(names, g))
         assert any(n.startswith("rib gap") for n in names)
         assert all(x >= 0.8e-3 - 1e-15 for v, x in zip(r.variables, r.x) if v.startswith("h_"))
