@@ -9,6 +9,7 @@ nav:
   - API reference: api.md
   - Design: design.md
   - Contact: contact.md
+  - Design optimization: optimization.md
   - Validation: validation.md
   - Benchmarks: benchmarks/bench.md
 not_in_nav: |

@@ -363,10 +363,12 @@ def _scipy_minimize():
     return minimize
 
 
-def optimize_design(problem: DesignProblem, *, starts: int = 3, seed: int = 0, maxiter: int = 50,
-                    ftol: float = 1e-7, evaluator: DesignEvaluator | None = None) -> list[RunResult]:
-    """SLSQP from ``starts`` points (the centre of the box, then seeded uniform random points)
-    for one discrete choice; returns one :class:`RunResult` per start."""
+def optimize_design(problem: DesignProblem, *, starts: int = 3, seed: int = 0, maxiter: int = 30,
+                    ftol: float = 1e-7, evaluator: DesignEvaluator | None = None,
+                    first_start: int = 0) -> list[RunResult]:
+    """SLSQP from ``starts`` points (the centre of the box, then seeded uniform random points;
+    ``first_start`` skips the first ones) for one discrete choice; returns one
+    :class:`RunResult` per start."""
     minimize = _scipy_minimize()
     starts = integer("starts", starts, minimum=1, maximum=100)
     ev = evaluator or DesignEvaluator(problem)
@@ -374,7 +376,7 @@ def optimize_design(problem: DesignProblem, *, starts: int = 3, seed: int = 0, m
     rng = np.random.default_rng(seed)
     z0s = [np.full(nv, 0.5)] + [rng.uniform(0.05, 0.95, nv) for _ in range(starts - 1)]
     runs = []
-    for z0 in z0s:
+    for z0 in z0s[first_start:]:
         runs.append(_run(ev, z0, minimize, maxiter, ftol))
     return runs
 
@@ -390,7 +392,7 @@ def _run(ev: DesignEvaluator, z0, minimize, maxiter, ftol) -> RunResult:
     try:
         c0 = ev.evaluate(z0)["compliance"]
     except (GeometryError, ConvergenceError, ModelError) as exc:
-        return _failed_run(ev, z0, f"start cannot be solved: {exc}")
+        return _failed_run(ev, z0, f"start cannot be solved: {exc}", None, n_eval0)
 
     def safe(z):
         try:
@@ -420,13 +422,21 @@ def _run(ev: DesignEvaluator, z0, minimize, maxiter, ftol) -> RunResult:
         res = minimize(f, z0, jac=fg, method="SLSQP", bounds=[(0.0, 1.0)] * len(z0), constraints=cons,
                        callback=record, options={"maxiter": maxiter, "ftol": ftol})
     except _Failed as exc:
-        return _failed_run(ev, z0, f"a trial design could not be solved: {exc}", history)
-    z = np.clip(res.x, 0.0, 1.0)
-    message = str(res.message)
-    try:
-        record(z)
-    except _Failed as exc:
-        return _failed_run(ev, z0, f"the final design could not be solved: {exc}", history)
+        if not best_feasible:
+            return _failed_run(ev, z0, f"a trial design could not be solved: {exc}", history, n_eval0)
+        res = None
+        message = f"stopped: a trial design could not be solved ({exc}); the best feasible iterate is reported"
+        z = best_feasible[1]
+    if res is not None:
+        z = np.clip(res.x, 0.0, 1.0)
+        message = str(res.message)
+        try:
+            record(z)
+        except _Failed as exc:
+            if not best_feasible:
+                return _failed_run(ev, z0, f"the final design could not be solved: {exc}", history, n_eval0)
+            message += f" (the final design could not be solved: {exc})"
+            z = best_feasible[1]
     if history[-1]["violation"] > 1e-6 and best_feasible:
         # the first critical load can jump where a fold appears or vanishes, and SLSQP may end
         # on an infeasible point: report the best feasible iterate met on the way
@@ -439,16 +449,18 @@ def _run(ev: DesignEvaluator, z0, minimize, maxiter, ftol) -> RunResult:
     active = [n for n, v in zip(names, g) if abs(v) <= 1e-4]
     active += [f"{v} at its {'lower' if zi <= 1e-9 else 'upper'} bound" for v, zi in zip(p.variables, z)
                if zi <= 1e-9 or zi >= 1 - 1e-9]
-    return RunResult(p.n_crossbeams, p.connection, tuple(p.variables), ev.x_of(z0), ev.x_of(z), bool(res.success),
+    return RunResult(p.n_crossbeams, p.connection, tuple(p.variables), ev.x_of(z0), ev.x_of(z),
+                     bool(res is not None and res.success),
                      message, e["compliance"], allow, node, kind, active, feasible, history,
-                     int(res.nit), ev.forward_solves - n_eval0, e["mass"])
+                     int(res.nit) if res is not None else len(history) - 1, ev.forward_solves - n_eval0, e["mass"])
 
 
-def _failed_run(ev, z0, msg, history=None) -> RunResult:
+def _failed_run(ev, z0, msg, history=None, n_eval0=None) -> RunResult:
     p = ev.p
     x = ev.x_of(z0)
+    n = 0 if n_eval0 is None else ev.forward_solves - n_eval0
     return RunResult(p.n_crossbeams, p.connection, tuple(p.variables), x, x, False, msg, math.nan, math.nan, None,
-                     None, [], False, history or [], 0, 0)
+                     None, [], False, history or [], max(0, len(history or []) - 1), n)
 
 
 def optimize_gradient(
@@ -465,16 +477,21 @@ def optimize_gradient(
     printability: Printability | None = None,
     max_displacement: float | None = None,
     max_mass: float | None = None,
-    maxiter: int = 50,
+    maxiter: int = 30,
     seed: int = 0,
+    refine_within: float | None = 0.25,
     executor=None,
     progress: Callable[[int], None] | None = None,
 ) -> GradientOptimizeResult:
     """The most compliant finger at ``node`` (|d|/F under ``force`` [N]) whose maximum
     allowable force is ≥ ``min_allowable`` [N], by SLSQP with exact gradients over the
-    continuous ``variables`` for every (k, connection) of ``ks`` × ``connections``, from
-    ``starts`` points each (see the module for the vocabulary). ``executor``: an optional
-    ``concurrent.futures.Executor`` running the discrete choices in parallel."""
+    continuous ``variables`` for every (k, connection) of ``ks`` × ``connections`` (see the
+    module for the vocabulary).
+
+    Every discrete choice is first run from the centre of the box; the other ``starts`` − 1
+    starts are run for the choices whose best feasible compliance is at least
+    (1 − ``refine_within``) times the best of all (None: for every choice). ``executor``: an
+    optional ``concurrent.futures.Executor`` running the discrete choices in parallel."""
     min_allowable = number("min_allowable [N]", min_allowable, positive=True)
     ks = [integer("k", k, minimum=1, maximum=50) for k in ks]
     if not ks or not connections:
@@ -488,19 +505,34 @@ def optimize_gradient(
     for j in jobs:  # validate every problem before any work
         DesignProblem(**j)
     t = time.perf_counter()
-    items = [(j, starts, seed, maxiter) for j in jobs]
-    outs = []
-    if executor is None:
-        for n, it in enumerate(items, 1):
-            outs.append(_job(it))
-            if progress:
-                progress(n)
-    else:
-        futures = [executor.submit(_job, it) for it in items]
-        for n, fut in enumerate(futures, 1):
-            outs.append(fut.result())
-            if progress:
-                progress(n)
+    count = [0]
+
+    def run_all(items):
+        outs = []
+        if executor is None:
+            for it in items:
+                outs.append(_job(it))
+                count[0] += 1
+                if progress:
+                    progress(count[0])
+        else:
+            for fut in [executor.submit(_job, it) for it in items]:
+                outs.append(fut.result())
+                count[0] += 1
+                if progress:
+                    progress(count[0])
+        return outs
+
+    outs = run_all([(j, 1, seed, maxiter, 0) for j in jobs])
+    if starts > 1:
+        def best_of(runs):
+            ok = [r.compliance for r in runs if r.feasible]
+            return max(ok) if ok else -math.inf
+
+        incumbent = max(best_of(o[0]) for o in outs)
+        more = [j for j, o in zip(jobs, outs)
+                if refine_within is None or best_of(o[0]) >= (1.0 - refine_within) * incumbent]
+        outs += run_all([(j, starts, seed, maxiter, 1) for j in more])
     runs = [r for o in outs for r in o[0]]
     feasible = [r for r in runs if r.feasible]
     best = max(feasible, key=lambda r: r.compliance) if feasible else None
@@ -509,14 +541,14 @@ def optimize_gradient(
 
 
 def _job(item):
-    kwargs, starts, seed, maxiter = item
+    kwargs, starts, seed, maxiter, first = item
     ev = DesignEvaluator(DesignProblem(**kwargs))
-    runs = optimize_design(ev.p, starts=starts, seed=seed, maxiter=maxiter, evaluator=ev)
+    runs = optimize_design(ev.p, starts=starts, seed=seed, maxiter=maxiter, evaluator=ev, first_start=first)
     return runs, ev.forward_solves, ev.traces
 
 
 def pareto_front_eps(problem: DesignProblem, bounds: Sequence[float], *, starts: int = 2,
-                     seed: int = 0, maxiter: int = 50) -> list[tuple[float, RunResult | None]]:
+                     seed: int = 0, maxiter: int = 30) -> list[tuple[float, RunResult | None]]:
     """The compliance / allowable-force trade-off by the ε-constraint method: for each bound
     ε of ``bounds`` [N], the most compliant feasible run with allowable force ≥ ε (None if
     none); returns [(ε, run)]. One evaluator is shared, so repeated designs are not solved
@@ -559,7 +591,7 @@ def gradient_command(args) -> int:
         return error(f"--node {args.node}: the search has fingers with only {min(ks)} crossbeams; "
                      f"use a contact junction in 1..{min(ks)}")
     starts = getattr(args, "starts", 3)
-    progress = Progress(len(ks) * len(conns), "discrete choices", enabled=not args.quiet)
+    progress = Progress(len(ks) * len(conns) * max(1, starts), "runs", enabled=not args.quiet)
     try:
         if args.workers > 1:
             from concurrent.futures import ProcessPoolExecutor
@@ -586,7 +618,8 @@ def gradient_command(args) -> int:
     except OSError as exc:
         return error(f"cannot write the report to {args.out}: {exc}")
     lines = [f"# Most compliant finger with maximum allowable force >= {args.min_allowable:g} N (gradient)", "",
-             f"SLSQP with exact gradients, {starts} starts for each of k in {list(ks)} x {list(conns)}; "
+             f"SLSQP with exact gradients for each of k in {list(ks)} x {list(conns)} from the centre of the box, "
+             f"and {starts - 1} more starts for the choices within 25 % of the best; "
              f"compliance |d|/F [mm/N] at node {args.node} under {args.force:g} N; {args.elems} elements per "
              f"segment; {res.forward_solves} designs solved ({res.traces} arc-length traces) in {res.time:.1f} s.", ""]
     if res.best is None:
@@ -601,10 +634,11 @@ def gradient_command(args) -> int:
         lines += [f"| {i} | {h['compliance'] * 1e3:.3f} | {h['violation']:.2e} | {h['allowable']:.3f} |"
                   for i, h in enumerate(b.history)]
     lines += ["", "## Runs", "", "| k | connection | compliance [mm/N] | allowable [N] | kind | feasible | iterations | "
-              "designs solved |", "|---|---|---|---|---|---|---|---|"]
+              "designs solved | message |", "|---|---|---|---|---|---|---|---|---|"]
     for r in res.runs:
         lines.append(f"| {r.n_crossbeams} | {r.connection} | {r.compliance * 1e3:.2f} | {r.allowable:.3f} | "
-                     f"{r.allowable_kind} | {r.feasible} | {r.iterations} | {r.evaluations} |")
+                     f"{r.allowable_kind} | {r.feasible} | {r.iterations} | {r.evaluations} | "
+                     f"{r.message.splitlines()[0][:120]} |")
     if front:
         lines += ["", "## Pareto front (epsilon-constraint: most compliant with allowable force >= epsilon)", "",
                   "| epsilon [N] | compliance [mm/N] | allowable [N] | design |", "|---|---|---|---|"]

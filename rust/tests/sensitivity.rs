@@ -191,7 +191,7 @@ fn limit_load_gradient_equals_central_differences_on_random_designs() {
         let Some(cp) = cp else { continue };
         assert_eq!(cp.kind, CriticalKind::Limit, "case {case}");
         let fields = d.fields(&v, &vars).unwrap();
-        let s = critical_load_gradient(&model, &f, &cp, &fields).unwrap();
+        let s = critical_load_gradient(&model, &f, &cp, &fields, None).unwrap();
         // Richardson extrapolation of central differences (steps 20 and 40 times `step`):
         // the located point's small location error would swamp tiny steps, and λc curves
         // strongly in the rib heights (the O(h²) error of one central difference at
@@ -271,7 +271,7 @@ fn bifurcation_load_gradient_equals_central_differences_on_a_column() {
     for (i, d) in f_l.dx.iter_mut().enumerate() {
         *d = [0.0, i as f64 / n as f64];
     }
-    let s = critical_load_gradient(&model, &f, &cp, &[f_ei, f_ea, f_l]).unwrap();
+    let s = critical_load_gradient(&model, &f, &cp, &[f_ei, f_ea, f_l], None).unwrap();
     assert!(
         s.symmetry_breaking.iter().all(|&b| b < 1e-8),
         "{:?}",

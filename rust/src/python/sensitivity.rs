@@ -262,7 +262,17 @@ fn finray_design_evaluate<'py>(
                 self_contact: sc,
             };
             if let Some(cp) = cp {
-                let s = critical_load_gradient(&model, &f, &cp, &fields)?;
+                // the traced path's du/dλ across the critical point picks the primary branch
+                let st = cp.step.min(path.states.len().saturating_sub(2));
+                let hint: Option<Vec<f64>> = (path.states.len() >= 2).then(|| {
+                    let dl = path.load_factors[st + 1] - path.load_factors[st];
+                    path.states[st + 1]
+                        .iter()
+                        .zip(&path.states[st])
+                        .map(|(a, b)| (a - b) / dl)
+                        .collect()
+                });
+                let s = critical_load_gradient(&model, &f, &cp, &fields, hint.as_deref())?;
                 c.kind = s.kind.as_str();
                 c.gradient = s.gradient;
                 c.breaking = s.symmetry_breaking;

@@ -65,13 +65,24 @@ impl<'m> Adjoint<'m> {
     /// fixed dofs are ignored) and no explicit dependence on p: dJ/dp = −ψᵀ ∂R/∂p with
     /// K ψ = ∂J/∂u (one solve).
     pub fn functional_gradient(&mut self, dj_du: &[f64], fields: &[DesignField]) -> Vec<f64> {
-        let psi = self.solve_global(dj_du);
+        let rps = self.design_derivatives(fields);
+        self.functional_gradient_with(dj_du, &rps)
+    }
+
+    /// ∂R/∂p (3n) at the state for each field: compute once, reuse for every quantity.
+    pub fn design_derivatives(&self, fields: &[DesignField]) -> Vec<Vec<f64>> {
         fields
             .iter()
-            .map(|f| {
-                let rp = residual_design_derivative(self.ws.model, &self.state, f);
-                -free_dot(self.ws.model, &psi, &rp)
-            })
+            .map(|f| residual_design_derivative(self.ws.model, &self.state, f))
+            .collect()
+    }
+
+    /// [`Adjoint::functional_gradient`] with ∂R/∂p already computed
+    /// ([`Adjoint::design_derivatives`]): one solve and one dot product per field.
+    pub fn functional_gradient_with(&mut self, dj_du: &[f64], rps: &[Vec<f64>]) -> Vec<f64> {
+        let psi = self.solve_global(dj_du);
+        rps.iter()
+            .map(|rp| -free_dot(self.ws.model, &psi, rp))
             .collect()
     }
 }
@@ -127,6 +138,7 @@ pub fn node_sensitivity(
     }
     let mut value = [0.0; 3];
     let mut gradient = vec![[0.0; 3]; fields.len()];
+    let rps = adj.design_derivatives(fields);
     for d in 0..3 {
         let g = 3 * node + d;
         value[d] = adj.state()[g];
@@ -135,7 +147,11 @@ pub fn node_sensitivity(
         }
         let mut e = vec![0.0; model.n_dofs()];
         e[g] = 1.0;
-        for (i, v) in adj.functional_gradient(&e, fields).into_iter().enumerate() {
+        for (i, v) in adj
+            .functional_gradient_with(&e, &rps)
+            .into_iter()
+            .enumerate()
+        {
             gradient[i][d] = v;
         }
     }
@@ -164,15 +180,21 @@ pub struct CriticalSensitivity {
 ///
 /// * Limit point: dλc/dp = φᵀ(∂f_int/∂p)/(φᵀF), φ the critical mode (no solve); that is
 ///   −φᵀ(∂R/∂p)/(φᵀF) for the residual R = λF − f_int of the issue (here R = f_int − λF).
-/// * Bifurcation: dλc/dp = −μ_p/μ_λ with μ_p = φᵀ(∂K/∂p + ∂K/∂u[u_p])φ, u_p = −K⁻¹∂R/∂p,
-///   μ_λ = φᵀ ∂K/∂u[u_λ]φ, u_λ = K⁻¹F, φ unit; the solves use the factorization at the
-///   located point (nearly singular along φ) with φ projected out of the right-hand side and
-///   the result.
+/// * Bifurcation: dλc/dp = −μ_p/μ_λ with μ_p = φᵀ(∂K/∂p + ∂K/∂u[u_p])φ and
+///   μ_λ = φᵀ ∂K/∂u[u_λ]φ along the primary path, φ unit. K is singular along φ there, so
+///   u_λ = x⊥ + αφ (K x⊥ = F in the complement of φ) with α from the bifurcation equation
+///   c + 2bα + aα² = 0 (a = φᵀK_u[φ]φ, b = φᵀK_u[x⊥]φ, c = φᵀK_u[x⊥]x⊥; of its two roots,
+///   one per branch, the one nearest the φ-component of `tangent_hint`, the traced path's
+///   du/dλ, else nearest 0), and u_p = y⊥ + βφ (K y⊥ = −∂R/∂p) with β from
+///   φᵀ(K_u[u_p]u_λ + K_p u_λ) = 0. For a symmetric (pitchfork) bifurcation a = c = 0 and α = 0.
+///   The solves use the factorization at the located point with φ projected out of the
+///   right-hand side and the result.
 pub fn critical_load_gradient(
     model: &Model,
     fref: &[f64],
     cp: &CriticalPoint,
     fields: &[DesignField],
+    tangent_hint: Option<&[f64]>,
 ) -> Result<CriticalSensitivity> {
     model.check_state(&cp.state)?;
     if fref.len() != model.n_dofs() || cp.mode.len() != model.n_dofs() {
@@ -223,15 +245,23 @@ pub fn critical_load_gradient(
                 let c = free_dot(model, &phi, v);
                 v.iter_mut().zip(&phi).for_each(|(a, p)| *a -= c * p);
             };
+            // third-derivative contractions φᵀ K_u[v] w
+            let k3 = |v: &[f64], w: &[f64]| {
+                free_dot(model, &phi, &tangent_state_action(model, state, v, w))
+            };
+            // primary path tangent u' = x⊥ + αφ (λ the parameter), K x⊥ = F: α solves the
+            // bifurcation equation c + 2bα + aα² = 0 (φᵀ of the second path derivative, φᵀF = 0)
             let mut f_perp = fref.to_vec();
             project(&mut f_perp);
-            let mut u_lambda = adj.solve_global(&f_perp);
-            project(&mut u_lambda);
-            let mu_lambda = free_dot(
-                model,
-                &phi,
-                &tangent_state_action(model, state, &u_lambda, &phi),
-            );
+            let mut x = adj.solve_global(&f_perp);
+            project(&mut x);
+            let a = k3(&phi, &phi);
+            let b = k3(&x, &phi);
+            let c = k3(&x, &x);
+            let hint = tangent_hint.map(|t| free_dot(model, &phi, t));
+            let alpha = bifurcation_root(a, b, c, hint);
+            let up: Vec<f64> = x.iter().zip(&phi).map(|(xi, p)| xi + alpha * p).collect();
+            let mu_lambda = b + alpha * a;
             if !(mu_lambda.abs() > 0.0 && mu_lambda.is_finite()) {
                 return Err(Error::Convergence(
                     "the zero eigenvalue does not change along the path (∂μ/∂λ = 0): the \
@@ -243,19 +273,23 @@ pub fn critical_load_gradient(
             let mut breaking = Vec::with_capacity(fields.len());
             for (f, rp) in fields.iter().zip(&rps) {
                 let rp_norm = free_dot(model, rp, rp).sqrt();
-                let c = free_dot(model, &phi, rp);
+                let cphi = free_dot(model, &phi, rp);
                 breaking.push(if rp_norm > 0.0 {
-                    c.abs() / rp_norm
+                    cphi.abs() / rp_norm
                 } else {
                     0.0
                 });
+                // u_p = y⊥ + βφ at fixed λ on the primary family: K y⊥ = −∂R/∂p, and β from
+                // φᵀ(K_u[u_p] u' + K_p u') = 0 (the mixed λ-p derivative of R, times φ)
                 let mut rhs = rp.clone();
                 project(&mut rhs);
-                let mut u_p = adj.solve_global(&rhs);
-                u_p.iter_mut().for_each(|v| *v = -*v);
-                project(&mut u_p);
-                let mu_p = free_dot(model, &phi, &tangent_design_action(model, state, f, &phi))
-                    + free_dot(model, &phi, &tangent_state_action(model, state, &u_p, &phi));
+                let mut y = adj.solve_global(&rhs);
+                y.iter_mut().for_each(|v| *v = -*v);
+                project(&mut y);
+                let kp_phi = free_dot(model, &phi, &tangent_design_action(model, state, f, &phi));
+                let kp_up = free_dot(model, &phi, &tangent_design_action(model, state, f, &up));
+                let beta = -(k3(&y, &up) + kp_up) / mu_lambda;
+                let mu_p = kp_phi + k3(&y, &phi) + beta * a;
                 gradient.push(-mu_p / mu_lambda);
             }
             Ok(CriticalSensitivity {
@@ -265,6 +299,25 @@ pub fn critical_load_gradient(
                 symmetry_breaking: breaking,
             })
         }
+    }
+}
+
+/// The root α of c + 2bα + aα² = 0 of the primary path: the one nearest `hint` (the traced
+/// path's φ-component per unit λ), else the one nearest 0; a linear equation when a ≈ 0.
+fn bifurcation_root(a: f64, b: f64, c: f64, hint: Option<f64>) -> f64 {
+    let scale = b.abs().max(f64::MIN_POSITIVE);
+    let target = hint.filter(|h| h.is_finite()).unwrap_or(0.0);
+    if a.abs() <= 1e-12 * scale {
+        return if b != 0.0 { -c / (2.0 * b) } else { 0.0 };
+    }
+    let disc = (b * b - a * c).max(0.0).sqrt();
+    // numerically stable pair of roots
+    let q = -(b + b.signum() * disc);
+    let (r1, r2) = (q / a, if q != 0.0 { c / q } else { 0.0 });
+    if (r1 - target).abs() <= (r2 - target).abs() {
+        r1
+    } else {
+        r2
     }
 }
 
