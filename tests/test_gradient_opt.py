@@ -204,3 +204,18 @@ def test_bad_problems_are_named_errors():
         _core.finray_design_evaluate(_params(2, "rigid"), {"rib_heights": [0.03, 0.02]}, ["h_contact"], 1, 0.4, [])
     with pytest.raises(ValueError):
         _core.finray_design_evaluate(_params(2, "rigid"), {}, ["thickness"], 1, 0.4, [])
+
+
+def test_cli_method_gradient_writes_the_report(tmp_path):
+    from finray_rs.cli import main
+
+    out = tmp_path / "opt"
+    assert main(["optimize", "--method", "gradient", "--quick", "--starts", "1", "--pareto", "2", "--no-plot",
+                 "--quiet", "--out", str(out)]) == 0
+    text = (out / "optimize.md").read_text()
+    assert text.startswith("# Most compliant finger with maximum allowable force >= 1.5 N (gradient)")
+    assert "**Optimum**: k=2, rigid" in text and "72.13 mm/N" in text
+    for section in ("Active constraints:", "## Convergence of the best run", "## Runs", "## Pareto front"):
+        assert section in text
+    assert main(["optimize", "--method", "gradient", "--quick", "--node", "4", "--no-plot", "--quiet",
+                 "--out", str(out)]) == 1
