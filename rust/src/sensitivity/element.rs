@@ -137,3 +137,49 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod second_order_tests {
+    use super::*;
+    use crate::element::{self, Geometry, Section};
+
+    /// The ε₁ε₂ part along dof directions v and φ is (∂K/∂u[v])·φ: central differences of
+    /// the f64 tangent along v, times φ; every release pattern.
+    #[test]
+    fn mixed_part_is_the_derivative_of_the_tangent() {
+        let (a, b) = ([0.3, -0.2], [1.1, 0.4]);
+        let g = Geometry::new(a, b);
+        let sec = Section::euler_bernoulli(50.0, 2.0);
+        let p = [0.05, -0.1, 0.4, -0.2, 0.15, 1.1];
+        let v = [0.3, -0.7, 0.2, 0.5, 0.1, -0.4];
+        let phi = [-0.2, 0.4, 0.9, 0.1, -0.3, 0.6];
+        for rel in [[false, false], [true, false], [false, true], [true, true]] {
+            let pd: [HD; 6] = std::array::from_fn(|i| HD::new(p[i], v[i], phi[i]));
+            let q = internal_force(
+                [HD::c(a[0]), HD::c(a[1])],
+                [HD::c(b[0]), HD::c(b[1])],
+                HD::c(sec.ea),
+                HD::c(sec.ei),
+                f64::INFINITY,
+                rel,
+                &pd,
+            );
+            let h = 1e-5;
+            let kat = |s: f64| {
+                let pp: [f64; 6] = std::array::from_fn(|i| p[i] + s * v[i]);
+                element::force_and_tangent(&g, &sec, rel, &pp).1
+            };
+            let dk = (kat(h) - kat(-h)) / (2.0 * h);
+            let phiv = nalgebra::SVector::<f64, 6>::from_row_slice(&phi);
+            let want = dk * phiv;
+            for i in 0..6 {
+                assert!(
+                    (q[i].e12 - want[i]).abs() <= 1e-7 * want.abs().max().max(1.0),
+                    "rel {rel:?} [{i}]: {} vs {}",
+                    q[i].e12,
+                    want[i]
+                );
+            }
+        }
+    }
+}
