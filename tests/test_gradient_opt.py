@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from finray_rs import FinRay, _core
-from finray_rs.errors import GeometryError, OptionsError
+from finray_rs.errors import GeometryError, ModelError, OptionsError
 from finray_rs.gradient_opt import DesignEvaluator, DesignProblem, optimize_design, optimize_gradient
 from finray_rs.optimize import evaluate_tradeoff
 
@@ -202,7 +202,7 @@ def test_bad_problems_are_named_errors():
         optimize_gradient(1.5, node=3, ks=(2,))
     with pytest.raises(GeometryError):
         _core.finray_design_evaluate(_params(2, "rigid"), {"rib_heights": [0.03, 0.02]}, ["h_contact"], 1, 0.4, [])
-    with pytest.raises(ValueError):
+    with pytest.raises(ModelError, match="unknown design variable"):
         _core.finray_design_evaluate(_params(2, "rigid"), {}, ["thickness"], 1, 0.4, [])
 
 

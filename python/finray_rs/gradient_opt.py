@@ -30,13 +30,13 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from . import _core
 from ._validate import integer, number
-from .errors import ConvergenceError, GeometryError, MissingDependencyError, ModelError, OptionsError
+from .errors import ConvergenceError, FinRayError, GeometryError, MissingDependencyError, ModelError, OptionsError
 
 __all__ = [
     "Printability",
@@ -199,7 +199,7 @@ class DesignEvaluator:
     def values(self, x) -> dict:
         """The Rust design values of variables x (unset ones at the generator's defaults)."""
         k, p = self.p.n_crossbeams, self.p
-        vals = {"h_contact": 1e-3, "h_back": 1e-3, "h_ribs": [1e-3] * k,
+        vals: dict[str, Any] = {"h_contact": 1e-3, "h_back": 1e-3, "h_ribs": [1e-3] * k,
                 "rib_heights": [j * p.height / (k + 1) for j in range(1, k + 1)],
                 "top_angle": math.radians(30.0), "inclination": 0.0}
         for v, xv in zip(p.variables, x):
@@ -381,8 +381,8 @@ def optimize_design(problem: DesignProblem, *, starts: int = 3, seed: int = 0, m
     return runs
 
 
-class _Failed(Exception):
-    pass
+class _Failed(FinRayError):
+    """A trial design of an SLSQP run could not be solved (internal: ends the run)."""
 
 
 def _run(ev: DesignEvaluator, z0, minimize, maxiter, ftol) -> RunResult:
@@ -398,7 +398,7 @@ def _run(ev: DesignEvaluator, z0, minimize, maxiter, ftol) -> RunResult:
         try:
             return ev.evaluate(z)
         except (GeometryError, ConvergenceError, ModelError) as exc:
-            raise _Failed(str(exc)) from exc
+            raise _Failed(str(exc)) from exc  # pragma: no cover - internal control flow, always caught in _run
 
     def f(z):
         return -safe(z)["compliance"] / c0
@@ -498,7 +498,7 @@ def optimize_gradient(
         raise OptionsError("give at least one number of ribs and one connection")
     if node > min(ks):
         raise OptionsError(f"node {node} does not exist on a finger with {min(ks)} ribs (junctions 1..k)")
-    jobs = [dict(n_crossbeams=k, connection=c, variables=tuple(variables), bounds=dict(bounds or {}), node=node,
+    jobs: list[dict[str, Any]] = [dict(n_crossbeams=k, connection=c, variables=tuple(variables), bounds=dict(bounds or {}), node=node,
                  force=force, min_allowable=min_allowable, elems_per_segment=elems_per_segment,
                  printability=printability or Printability(), max_displacement=max_displacement,
                  max_mass=max_mass) for k in ks for c in connections]
@@ -604,12 +604,13 @@ def gradient_command(args) -> int:
             res = optimize_gradient(args.min_allowable, node=args.node, force=args.force, ks=ks,
                                     connections=conns, starts=starts, elems_per_segment=args.elems,
                                     progress=progress)
-        front = []
-        if res.best is not None and getattr(args, "pareto", 0):
+        front: list[tuple[float, RunResult | None]] = []
+        n_pareto = int(getattr(args, "pareto", 0) or 0)
+        if res.best is not None and n_pareto > 0:
             b = res.best
             prob = DesignProblem(n_crossbeams=b.n_crossbeams, connection=b.connection, node=args.node,
                                  force=args.force, min_allowable=args.min_allowable, elems_per_segment=args.elems)
-            levels = np.linspace(0.5 * args.min_allowable, 2.0 * args.min_allowable, int(args.pareto))
+            levels = [float(x) for x in np.linspace(0.5 * args.min_allowable, 2.0 * args.min_allowable, n_pareto)]
             front = pareto_front_eps(prob, levels, starts=max(1, starts - 1))
     except FinRayError as exc:
         return error(str(exc))
@@ -642,9 +643,9 @@ def gradient_command(args) -> int:
     if front:
         lines += ["", "## Pareto front (epsilon-constraint: most compliant with allowable force >= epsilon)", "",
                   "| epsilon [N] | compliance [mm/N] | allowable [N] | design |", "|---|---|---|---|"]
-        for eps, r in front:
-            lines.append(f"| {eps:.3f} | " + ("no feasible run | | |" if r is None else
-                         f"{r.compliance * 1e3:.2f} | {r.allowable:.3f} | {describe(r)} |"))
+        for eps, fr in front:
+            lines.append(f"| {eps:.3f} | " + ("no feasible run | | |" if fr is None else
+                         f"{fr.compliance * 1e3:.2f} | {fr.allowable:.3f} | {describe(fr)} |"))
     path = os.path.join(args.out, "optimize.md")
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")
