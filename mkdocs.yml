@@ -11,6 +11,7 @@ nav:
   - Contact: contact.md
   - Grasping: grasp.md
   - Accuracy: accuracy.md
+  - Design optimization: optimization.md
   - Validation: validation.md
   - Validation at every point: validation_points.md
   - Benchmarks: benchmarks/bench.md
