@@ -26,7 +26,8 @@ def base_scene(**over):
 
 def test_example_scenes_parse_and_name_their_fingers():
     s = load_scene(EXAMPLES / "default_finger.toml")
-    assert s.accuracy == 1e-3 and len(s.loads) == 2 and s.loads[1].node == "tip"
+    assert s.accuracy == 1e-3 and len(s.cases) == 2 and s.cases[1].loads[0].node == "tip"
+    assert all(len(c.loads) == 1 for c in s.cases) and s.fingers[0].elems_per_segment is None
     v = load_scene(EXAMPLES / "design_variants.toml")
     assert [f.name for f in v.fingers][0] == "inclination -10 deg"
     assert v.fingers[0].params["inclination"] == pytest.approx(math.radians(-10.0))
@@ -50,7 +51,12 @@ def test_scene_solution_equals_the_direct_api():
         ({"finger": {"E": {"ribz": 1e7}, "elems_per_segment": 4}}, "finger.E.ribz"),
         ({"finger": {"width": 0.04, "top_angle_deg": 30, "elems_per_segment": 4}}, "finger.top_angle_deg"),
         ({"finger": {"connection": "glued", "elems_per_segment": 4}}, "finger.connection"),
-        ({"finger": {"n_crossbeams": 4}}, "elems_per_segment or an [accuracy]"),
+        ({"finger": {"n_crossbeams": 4, "elems_per_segment": 0}}, "finger.elems_per_segment"),
+        ({"cases": [{"loads": []}]}, "cases[0].loads"),
+        ({"cases": {"loads": []}}, "scene.cases"),
+        ({"cases": [{"loads": [{"node": 2, "force": [1.0, 0.0]}], "nam": "x"}]}, "cases[0].nam"),
+        ({"cases": [{"loads": [{"node": 2}, {"force": [1.0, 0.0]}]}]}, "cases[0].loads[1].node"),
+        ({"cases": [{"name": 3, "loads": [{"node": 2}]}]}, "cases[0].name"),
         ({"loads": []}, "scene.loads"),
         ({"loads": [{"force": [1.0, 0.0]}]}, "loads[0].node"),
         ({"loads": [{"node": 2, "force": [1.0]}]}, "loads[0].force"),
@@ -73,6 +79,75 @@ def test_each_bad_field_is_named_in_the_error(over, field):
 def test_a_load_at_a_junction_the_finger_lacks_is_an_error():
     with pytest.raises(SceneError, match="node must be in 0..5"):
         solve_scene(parse_scene(base_scene(loads=[{"node": 9, "force": [0.1, 0.0]}])))
+    combo = [{"loads": [{"node": 2, "force": [0.1, 0.0]}, {"node": 7, "force": [0.1, 0.0]}]}]
+    with pytest.raises(SceneError, match="node must be in 0..5"):
+        solve_scene(parse_scene(base_scene(loads=[], cases=combo)))
+    with pytest.raises(SceneError, match="node must be in 0..5"):  # also before an adaptive mesh
+        solve_scene(parse_scene(base_scene(finger={}, loads=[], cases=combo, accuracy={"target": 1e-2})))
+
+
+def test_left_out_keys_take_their_documented_defaults():
+    """No [finger], [solver], [output] or [accuracy]: the paper's finger with FinRay's default
+    mesh and Model.solve's defaults, all junctions 1..k reported."""
+    scene = parse_scene({"loads": [{"node": 3, "force": [0.5, 0.0]}]}, source="bare.toml")
+    assert scene.title == "bare" and scene.accuracy is None
+    res = solve_scene(scene)[0]
+    finger = fr.FinRay()
+    assert res["elems_per_segment"] == finger.elems_per_segment == 4
+    assert res["estimated_error"] is None
+    sol = finger.solve(3, 0.5)
+    direct = np.array([sol.displacements[finger.node(i), :2] for i in range(1, 5)])
+    assert res["cases"][0]["nodes"] == [1, 2, 3, 4]
+    np.testing.assert_array_equal(np.array(res["cases"][0]["uw_m"]), direct)
+    np.testing.assert_array_equal(np.array(res["cases"][0]["state"]), sol.displacements)
+
+
+def test_a_load_combination_is_one_case_with_all_its_loads():
+    """[[cases]]: the loads act together, equal to one direct solve of their sum (which the
+    two single-load solves do not add up to: the model is nonlinear)."""
+    combo = {"name": "pinch", "loads": [{"node": 2, "force": [0.8, 0.0]}, {"node": "tip", "force": [0.3, 0.1]},
+                                        {"node": 2, "force": [0.0, -0.2], "moment": 1e-3}]}
+    scene = parse_scene(base_scene(loads=[], cases=[combo]))
+    assert [c.label for c in scene.cases] == ["pinch"]
+    res = solve_scene(scene)[0]
+    assert len(res["cases"]) == 1 and res["cases"][0]["load"] == "pinch"
+    assert res["cases"][0]["loads"] == ["(0.8, 0) N at node 2", "(0.3, 0.1) N at tip",
+                                        "(0, -0.2) N, 0.001 N m at node 2"]
+    finger = fr.FinRay(elems_per_segment=4)
+    loads = np.zeros((len(finger.nodes), 3))
+    loads[finger.node(2)] = (0.8, -0.2, 1e-3)
+    loads[finger.tip] = (0.3, 0.1, 0.0)
+    sol = finger.model.solve(loads)
+    np.testing.assert_array_equal(np.array(res["cases"][0]["state"]), sol.displacements)
+    apart = finger.solve(2, (0.8, -0.2)).displacements + finger.solve(finger.n_crossbeams + 1, (0.3, 0.1)).displacements
+    assert np.max(np.abs(apart - sol.displacements)) > 1e-4  # [m]: superposition is not the answer
+
+
+def test_an_unnamed_combination_is_labelled_by_its_loads_and_follows_the_single_loads():
+    scene = parse_scene(base_scene(cases=[{"loads": [{"node": 1, "force": [0.2, 0.0]}, {"node": 3}]}]))
+    assert [c.label for c in scene.cases] == ["(0.8, 0) N at node 2", "(0.2, 0) N at node 1 + (0, 0) N at node 3"]
+
+
+def test_every_example_says_what_it_does_and_parses():
+    files = sorted(EXAMPLES.glob("*.toml"))
+    assert len(files) >= 4
+    for path in files:
+        text = path.read_text()
+        assert text.startswith("# "), f"{path.name}: no leading comment saying what it does"
+        scene = load_scene(path)
+        assert scene.title and scene.title != path.stem, path.name
+        assert scene.cases or scene.objects, path.name
+
+
+def test_the_combined_example_solves_as_its_comment_says(capsys):
+    assert main(["solve", str(EXAMPLES / "combined_loads.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "load 0.8 N at C2 + 0.3 N at the tip" in out and "load (0.8, 0) N at node 2" in out
+    res = solve_scene(load_scene(EXAMPLES / "combined_loads.toml"))[0]
+    finger = fr.FinRay()
+    loads = finger.point_load(2, 0.8) + finger.point_load(finger.n_crossbeams + 1, 0.3)
+    np.testing.assert_array_equal(np.array(res["cases"][0]["state"]), finger.solve(2, 0.8).displacements)
+    np.testing.assert_array_equal(np.array(res["cases"][1]["state"]), finger.model.solve(loads).displacements)
 
 
 def test_accuracy_target_is_met_against_a_converged_mesh():

@@ -15,9 +15,8 @@ pytest.importorskip("mypy")
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
-# Modules with known remaining mypy errors (str-or-int node fields, Optional attributes);
-# nothing else may have any, and these may not get more.
-KNOWN = {"python/finray_rs/scene.py": 4, "python/finray_rs/sensing.py": 1}
+# Modules allowed a number of known mypy errors (none now: the package type-checks clean).
+KNOWN: dict[str, int] = {}
 
 
 def test_the_stub_matches_the_compiled_module():

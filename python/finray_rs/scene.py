@@ -5,30 +5,36 @@ Format (SI units; angles in degrees, keys ending in ``_deg``)::
 
     title = "default finger, 0.8 N at node 2"
 
-    [finger]                    # or [[fingers]] with a `name` each
+    [finger]                    # or [[fingers]] with a `name` each; may be left out
     n_crossbeams = 4            # every key optional; defaults are docs/scenes.md §1
     height = 0.072
     width = 0.040               # or top_angle_deg (not both)
     inclination_deg = 0.0
     connection = "rigid"        # or "simple"
-    elems_per_segment = 4       # omit and give [accuracy] to let the solver choose per segment
+    elems_per_segment = 4       # default 4 (FinRay's); left out with an [accuracy] target,
+                                # the mesh is chosen per segment to meet the target
     E = 2e7                     # scalar, or a table {contact = , back = , ribs = }
     b = 0.020
     h = 0.001
 
-    [[loads]]                   # one load case each, applied to every finger
-    node = 2                    # contact junction i (0..k), or "tip"
-    force = [0.8, 0.0]          # (fx, fy) [N], dead
+    [[loads]]                   # one load case each (solved on its own), applied to every finger
+    node = 2                    # contact junction i (0..k+1; k+1 = the tip), or "tip"
+    force = [0.8, 0.0]          # (fx, fy) [N], dead; default [0, 0]
     moment = 0.0                # [N m], optional
 
-    [solver]                    # Model.solve options
+    [[cases]]                   # a load combination: its loads act together, as ONE case
+    name = "C2 and tip"         # optional; default: the loads' labels joined by " + "
+    loads = [ { node = 2, force = [0.8, 0.0] },
+              { node = "tip", force = [0.3, 0.0] } ]   # (or [[cases.loads]] tables)
+
+    [solver]                    # Model.solve options (defaults: Model.solve's)
     increments = 10
     tol = 1e-8
 
     [output]
     nodes = [1, 2, 3, 4]        # junctions whose displacement is reported (default: all 1..k)
 
-    [accuracy]
+    [accuracy]                  # optional
     target = 1e-3               # relative error of the reported displacements
 
     [[objects]]                 # rigid bodies pressed against the contact side (optional;
@@ -42,16 +48,22 @@ Format (SI units; angles in degrees, keys ending in ``_deg``)::
     travel = 0.025              # [m], in `steps` equal steps (default 5)
     steps = 5
 
+Required: at least one case, i.e. a ``[[loads]]`` or ``[[cases]]`` table (or ``[[objects]]``
+with ``[contact] travel``); each load's ``node``. Everything else has the default shown.
+The cases solved are the ``[[loads]]`` entries (one load each) followed by the ``[[cases]]``
+combinations, in file order; loads of a combination at the same node add up.
+
 Every field is validated; an error names the field (:class:`SceneError`).
 """
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn, Union
 
 import numpy as np
 
@@ -59,7 +71,12 @@ from ._validate import MAX_COUNT
 from .errors import SceneError
 from .finray import FinRay
 
-__all__ = ["SceneError", "Scene", "FingerSpec", "LoadCase", "load_scene", "parse_scene", "solve_scene"]
+__all__ = ["SceneError", "Scene", "FingerSpec", "LoadCase", "LoadCombination", "load_scene", "parse_scene",
+           "solve_scene", "DEFAULT_ELEMS_PER_SEGMENT"]
+
+#: Elements per segment of a finger that gives neither ``elems_per_segment`` nor an
+#: ``[accuracy]`` target: FinRay's own default.
+DEFAULT_ELEMS_PER_SEGMENT: int = inspect.signature(FinRay).parameters["elems_per_segment"].default
 
 
 _FINGER_KEYS = {
@@ -68,7 +85,7 @@ _FINGER_KEYS = {
 }
 _MEMBER_KEYS = {"contact", "back", "ribs"}
 _SOLVER_KEYS = {"increments", "adaptive", "tol", "tol_disp", "max_iter", "min_step", "max_jump"}
-_TOP_KEYS = {"title", "finger", "fingers", "loads", "solver", "output", "accuracy", "objects", "contact"}
+_TOP_KEYS = {"title", "finger", "fingers", "loads", "cases", "solver", "output", "accuracy", "objects", "contact"}
 _OBJECT_KEYS = {
     "shape", "radius", "a", "b", "width", "height", "fillet", "vertices", "x", "y", "at_node",
     "angle_deg", "motion", "friction",
@@ -81,7 +98,9 @@ _SHAPE_SIZES = {
 
 @dataclass(frozen=True)
 class FingerSpec:
-    """One finger of a scene: FinRay keyword arguments (radians) and its name."""
+    """One finger of a scene: FinRay keyword arguments (radians) and its name;
+    ``elems_per_segment`` None when the file leaves it out (then the scene's accuracy target
+    chooses the mesh, or :data:`DEFAULT_ELEMS_PER_SEGMENT` without one)."""
 
     name: str
     params: dict
@@ -92,14 +111,28 @@ class FingerSpec:
 class LoadCase:
     """A dead point load at a contact junction (``node`` = i) or the tip (``node`` = "tip")."""
 
-    node: int | str
+    node: Union[int, str]
     force: tuple[float, float]
     moment: float = 0.0
 
     @property
     def label(self) -> str:
         where = "tip" if self.node == "tip" else f"node {self.node}"
-        return f"({self.force[0]:g}, {self.force[1]:g}) N at {where}"
+        extra = f", {self.moment:g} N m" if self.moment else ""
+        return f"({self.force[0]:g}, {self.force[1]:g}) N{extra} at {where}"
+
+
+@dataclass(frozen=True)
+class LoadCombination:
+    """One solved case: ``loads`` that act together (a ``[[loads]]`` entry is a combination
+    of one load), with an optional ``name``."""
+
+    loads: tuple[LoadCase, ...]
+    name: str | None = None
+
+    @property
+    def label(self) -> str:
+        return self.name if self.name is not None else " + ".join(c.label for c in self.loads)
 
 
 @dataclass(frozen=True)
@@ -146,9 +179,12 @@ class ObjectSpec:
 
 @dataclass(frozen=True)
 class Scene:
+    """A validated scene: its fingers and the load ``cases`` solved on each (in order), the
+    solver options, the reported junctions, the accuracy target and the contact objects."""
+
     title: str
     fingers: list[FingerSpec]
-    loads: list[LoadCase]
+    cases: list[LoadCombination]
     solver: dict = field(default_factory=dict)
     output_nodes: list[int] | None = None
     accuracy: float | None = None
@@ -157,7 +193,7 @@ class Scene:
     steps: int = 5
 
 
-def _fail(where: str, msg: str):
+def _fail(where: str, msg: str) -> NoReturn:
     raise SceneError(f"{where}: {msg}")
 
 
@@ -236,7 +272,7 @@ def _load(table: Any, where: str) -> LoadCase:
     t = _check_keys(table, {"node", "force", "moment"}, where)
     if "node" not in t:
         _fail(f"{where}.node", "missing (a contact junction index or \"tip\")")
-    node = t["node"]
+    node: Union[int, str] = t["node"]
     if node != "tip":
         node = _integer(node, f"{where}.node", minimum=0)
     force = t.get("force", [0.0, 0.0])
@@ -245,6 +281,17 @@ def _load(table: Any, where: str) -> LoadCase:
     fx, fy = (_number(v, f"{where}.force[{k}]") for k, v in enumerate(force))
     moment = _number(t.get("moment", 0.0), f"{where}.moment")
     return LoadCase(node=node, force=(fx, fy), moment=moment)
+
+
+def _combination(table: Any, where: str) -> LoadCombination:
+    t = _check_keys(table, {"name", "loads"}, where)
+    name = t.get("name")
+    if name is not None and not isinstance(name, str):
+        _fail(f"{where}.name", f"expected a string, got {name!r}")
+    raw = t.get("loads")
+    if not isinstance(raw, list) or not raw:
+        _fail(f"{where}.loads", "expected a non-empty array of loads ({ node = , force = [fx, fy] })")
+    return LoadCombination(tuple(_load(v, f"{where}.loads[{k}]") for k, v in enumerate(raw)), name)
 
 
 def _object(table: Any, where: str) -> ObjectSpec:
@@ -305,10 +352,16 @@ def parse_scene(data: dict, source: str = "scene") -> Scene:
         _fail(f"{source}.contact.travel", "missing: how far [m] the objects move")
     travel = _number(contact.get("travel", 0.0), f"{source}.contact.travel")
     steps = _integer(contact.get("steps", 5), f"{source}.contact.steps", minimum=1, maximum=100_000)
-    loads_raw = data.get("loads", [] if objects else None)
-    if not isinstance(loads_raw, list) or (not loads_raw and not objects):
-        _fail(f"{source}.loads", "expected at least one [[loads]] table (or [[objects]])")
-    loads = [_load(t, f"{source}.loads[{k}]") for k, t in enumerate(loads_raw)]
+    loads_raw = data.get("loads", [])
+    if not isinstance(loads_raw, list):
+        _fail(f"{source}.loads", f"expected an array of [[loads]] tables, got {type(loads_raw).__name__}")
+    cases = [LoadCombination((_load(t, f"{source}.loads[{k}]"),)) for k, t in enumerate(loads_raw)]
+    cases_raw = data.get("cases", [])
+    if not isinstance(cases_raw, list):
+        _fail(f"{source}.cases", f"expected an array of [[cases]] tables, got {type(cases_raw).__name__}")
+    cases += [_combination(t, f"{source}.cases[{k}]") for k, t in enumerate(cases_raw)]
+    if not cases and not objects:
+        _fail(f"{source}.loads", "expected at least one [[loads]] or [[cases]] table (or [[objects]])")
     solver = dict(_check_keys(data.get("solver", {}), _SOLVER_KEYS, f"{source}.solver"))
     if "increments" in solver:
         solver["increments"] = _integer(solver["increments"], f"{source}.solver.increments", minimum=1)
@@ -333,13 +386,10 @@ def parse_scene(data: dict, source: str = "scene") -> Scene:
         accuracy = _number(acc["target"], f"{source}.accuracy.target", positive=True)
         if accuracy >= 0.5:
             _fail(f"{source}.accuracy.target", f"a relative error must be < 0.5, got {accuracy}")
-    for f in fingers:
-        if f.elems_per_segment is None and accuracy is None:
-            _fail(f"{source}: {f.name}", "give elems_per_segment or an [accuracy] target")
     title = data.get("title", Path(source).stem)
     if not isinstance(title, str):
         _fail(f"{source}.title", f"expected a string, got {title!r}")
-    return Scene(title=title, fingers=fingers, loads=loads, solver=solver, output_nodes=nodes, accuracy=accuracy,
+    return Scene(title=title, fingers=fingers, cases=cases, solver=solver, output_nodes=nodes, accuracy=accuracy,
                  objects=objects, travel=travel, steps=steps)
 
 
@@ -416,16 +466,19 @@ def _nesting_depth(text: str) -> int:
     return best
 
 
-def _load_array(finger: FinRay, case: LoadCase) -> np.ndarray:
+def _check_nodes(case: LoadCombination, k: int) -> None:
+    for load in case.loads:
+        if isinstance(load.node, int) and load.node > k + 1:
+            raise SceneError(f"load {load.label}: node must be in 0..{k + 1} for a finger with {k} ribs")
+
+
+def _load_array(finger: FinRay, case: LoadCombination) -> np.ndarray:
+    """(n, 3) loads [N, N, N m] of one case: its loads summed at their nodes."""
     loads = np.zeros((len(finger.nodes), 3))
-    k = finger.n_crossbeams
-    if case.node == "tip":
-        node = finger.tip
-    else:
-        if case.node > k + 1:
-            raise SceneError(f"load {case.label}: node must be in 0..{k + 1} for a finger with {k} ribs")
-        node = finger.node(case.node)
-    loads[node] = (case.force[0], case.force[1], case.moment)
+    _check_nodes(case, finger.n_crossbeams)
+    for load in case.loads:
+        node = finger.tip if isinstance(load.node, str) else finger.node(load.node)
+        loads[node] += (load.force[0], load.force[1], load.moment)
     return loads
 
 
@@ -433,7 +486,7 @@ def _solve_finger(spec: FingerSpec, eps, scene: Scene, report_nodes: list[int]):
     mesh = {"segment_elems": eps} if isinstance(eps, list) else {"elems_per_segment": eps}
     finger = FinRay(**spec.params, **mesh)
     cases = []
-    for case in scene.loads:
+    for case in scene.cases:
         sol = finger.model.solve(_load_array(finger, case), **scene.solver)
         uw = np.array([sol.displacements[finger.node(i), :2] for i in report_nodes])
         cases.append((case, sol, uw))
@@ -443,13 +496,15 @@ def _solve_finger(spec: FingerSpec, eps, scene: Scene, report_nodes: list[int]):
 def solve_scene(scene: Scene) -> list[dict]:
     """Solve every finger of a scene under every load case.
 
-    With an accuracy target, the mesh is chosen per segment by :func:`finray_rs.adaptive.adapt_finray`
-    (coarse where members barely bend, fine where they bend hard) so that the estimated relative
-    error of the reported junction displacements is below the target.
+    A finger with ``elems_per_segment`` keeps that mesh. One without it gets, with an accuracy
+    target, a mesh chosen per segment by :func:`finray_rs.adaptive.adapt_finray` (coarse where
+    members barely bend, fine where they bend hard) so that the estimated relative error of the
+    reported junction displacements is below the target in every case; without a target,
+    :data:`DEFAULT_ELEMS_PER_SEGMENT` elements per segment.
 
     Returns one dict per finger: name, elems_per_segment, estimated_error (None without a
     target), the mesh (``nodes_m`` (n, 2) [m], ``elements`` (m, 2)), and ``cases``: per load
-    case the label, the reported junctions, their (u, w) [m] and magnitudes, Newton iterations
+    case the label (``load``) and its loads' labels (``loads``), the reported junctions, their (u, w) [m] and magnitudes, Newton iterations
     and factorizations, the full final ``state`` (n, 3) (u [m], w [m], theta [rad]) and the
     ``reactions`` (n, 3) [N, N m].
     """
@@ -461,17 +516,19 @@ def solve_scene(scene: Scene) -> list[dict]:
             if i > k + 1:
                 raise SceneError(f"output.nodes: junction {i} does not exist on {spec.name} ({k} ribs)")
         estimate = None
-        if scene.accuracy is None:
+        eps: int | list[int]
+        if spec.elems_per_segment is not None:
             eps = spec.elems_per_segment
+        elif scene.accuracy is None or not scene.cases:
+            eps = DEFAULT_ELEMS_PER_SEGMENT
         else:
             from .adaptive import adapt_finray
 
-            for case in scene.loads:  # fail early, before the refinement loop
-                if case.node != "tip" and case.node > k + 1:
-                    raise SceneError(f"load {case.label}: node must be in 0..{k + 1} for a finger with {k} ribs")
+            for case in scene.cases:  # fail early, before the refinement loop
+                _check_nodes(case, k)
             adapted = adapt_finray(
                 spec.params,
-                lambda finger: [_load_array(finger, case) for case in scene.loads],
+                lambda finger: [_load_array(finger, case) for case in scene.cases],
                 scene.accuracy,
                 outputs=report_nodes,
                 solve_options=scene.solver,
@@ -491,6 +548,7 @@ def solve_scene(scene: Scene) -> list[dict]:
                 "cases": [
                     {
                         "load": case.label,
+                        "loads": [load.label for load in case.loads],
                         "nodes": report_nodes,
                         "uw_m": uw.tolist(),
                         "displacement_m": np.linalg.norm(uw, axis=1).tolist(),

@@ -403,6 +403,8 @@ class ForceEstimator:
             self.direction = dvec / np.linalg.norm(dvec)
         else:
             self.direction = None
+        self.load_nodes: np.ndarray | None
+        self.candidate_nodes: np.ndarray | None
         if load_nodes is not None:
             self.load_nodes = np.array(_node_list("load_nodes", load_nodes, n), dtype=np.int64)
             self.candidate_nodes = None
@@ -533,7 +535,7 @@ class ForceEstimator:
             cov = s * s * d["unit_covariance"]
             se = np.sqrt(np.diag(cov)).reshape(L, self._c)
             sig = s
-        cands = self.candidate_nodes if self.candidate_nodes is not None else self.load_nodes[:1]
+        cands = self.candidate_nodes if self.candidate_nodes is not None else self._given_nodes()[1][:1]
         chi2, dof, p_value = self._chi2(ssr)
         est = ForceEstimate(
             params=params, force=self._force(params), nodes=nodes, std_errors=se, covariance=cov, sigma=sig, sigma_estimated=est,
@@ -586,11 +588,17 @@ class ForceEstimator:
         self._check_fit(p_values, "the frames", seq)
         return seq
 
+    def _given_nodes(self) -> tuple[str, np.ndarray]:
+        """("load_nodes", load_nodes) or ("candidate_nodes", candidate_nodes): whichever was
+        given (exactly one of the two is set, in __init__)."""
+        if self.load_nodes is not None:
+            return "load_nodes", self.load_nodes
+        assert self.candidate_nodes is not None
+        return "candidate_nodes", self.candidate_nodes
+
     def __repr__(self) -> str:
-        where = (
-            f"load_nodes={self.load_nodes.tolist()}" if self.load_nodes is not None
-            else f"candidate_nodes={self.candidate_nodes.tolist()}"
-        )
+        name, given = self._given_nodes()
+        where = f"{name}={given.tolist()}"
         return (
             f"ForceEstimator(observed_nodes={self.observed_nodes.tolist()}, {where}, "
             f"direction={None if self.direction is None else self.direction.tolist()}, "
