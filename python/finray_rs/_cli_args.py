@@ -13,7 +13,7 @@ import math
 __all__ = ["COMMANDS", "build_parser", "bounded_int", "finite_float", "force_list",
            "normalize_study_name", "suggest_command"]
 
-COMMANDS = ("run", "study", "solve", "optimize")
+COMMANDS = ("run", "study", "solve", "optimize", "export")
 """The subcommands; ``finray`` without one runs ``run``."""
 
 MAX_CROSSBEAMS = 50
@@ -236,4 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_study(sub)
     _add_solve(sub)
     _add_optimize(sub)
+    from ._cli_export import add_export
+
+    add_export(sub)
     return p

@@ -188,7 +188,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help/--version (0) or a usage error (2)
         return int(exc.code) if isinstance(exc.code, int) else 2
-    command = {"study": study_command, "solve": solve_command, "optimize": optimize_command}.get(args.command)
+    from ._cli_export import export_command
+
+    command = {"study": study_command, "solve": solve_command, "optimize": optimize_command,
+               "export": export_command}.get(args.command)
     if command is not None:
         return command(args)
     return run_command(args)

@@ -1,0 +1,376 @@
+"""A finger you can print (finray_rs.cad): the DXF/SVG outline re-imported and checked against
+the model's own geometry to 1e-6 m, the STL checked watertight with the volume of the outline's
+shoelace area × b; and models built from DXF drawings of centerlines, checked against the
+parametric FinRay, with named errors for drawings that are no frame."""
+
+from __future__ import annotations
+
+import re
+import struct
+import sys
+
+import numpy as np
+import pytest
+
+import finray_rs as fr
+
+ezdxf = pytest.importorskip("ezdxf")
+pytest.importorskip("shapely")
+trimesh = pytest.importorskip("trimesh")
+from matplotlib.path import Path as MplPath  # noqa: E402
+from scipy.spatial import Delaunay  # noqa: E402
+
+from finray_rs import cad  # noqa: E402
+
+TOL = 1e-6  # [m]: how closely the outline must follow the model's geometry
+
+
+# --- the model's solid, computed from nodes, elements and sections alone -------------------------
+
+def model_solid(model, base):
+    """inside(points (k, 2) [m]) -> bool (k,): the solid of docs/export.md computed directly:
+    element rectangles of thickness sqrt(12 I/A) (continued past a base plane and cut there), and
+    at each node where elements meet the convex hull of their flat ends."""
+    d = model.description()
+    X, els = d["nodes"], d["elements"]
+    h = np.sqrt(12 * d["I"] / d["A"])
+    rects, ends = [], {}
+    for e, (i, j) in enumerate(els):
+        a, b = X[i].copy(), X[j].copy()
+        t = (b - a) / np.linalg.norm(b - a)
+        n = np.array([-t[1], t[0]])
+        for p, sign in ((a, -1), (b, 1)):
+            if base is not None and abs(p[1] - base) < 1e-12:
+                p += sign * t * (h[e] / 2 * abs(t[0] / t[1]) + h[e] / 2)
+        rects.append((a, b, n, h[e] / 2))
+        for k in (i, j):
+            ends.setdefault(int(k), []).extend([X[k] + n * h[e] / 2, X[k] - n * h[e] / 2])
+    hulls = []
+    for p in ends.values():  # joints of two or more elements that are not all collinear
+        p = np.array(p)
+        if len(p) >= 4 and np.linalg.matrix_rank(p - p.mean(axis=0), tol=1e-12) == 2:
+            hulls.append(Delaunay(p))
+
+    def inside(P):
+        P = np.atleast_2d(P)
+        hit = np.zeros(len(P), bool)
+        for a, b, n, hh in rects:
+            L = np.linalg.norm(b - a)
+            t = (b - a) / L
+            s = (P - a) @ t
+            hit |= (s >= 0) & (s <= L) & (np.abs((P - a) @ n) <= hh)
+        for hull in hulls:
+            hit |= hull.find_simplex(P) >= 0
+        if base is not None:
+            hit &= P[:, 1] >= base
+        return hit
+
+    return inside
+
+
+def boundary_follows_the_model(rings, inside):
+    """Every ring edge (at its midpoint and both ends) has the model's solid within TOL on its
+    inner side and none within TOL on its outer side (exteriors ccw, holes cw)."""
+    for ring in rings:
+        nxt = np.roll(ring, -1, axis=0)
+        d = nxt - ring
+        normal = np.column_stack([d[:, 1], -d[:, 0]]) / np.linalg.norm(d, axis=1)[:, None]  # outward
+        for f in (0.5, 0.02, 0.98):
+            p = ring + f * d
+            assert inside(p - TOL * normal).all(), "outline edge is outside the model by more than 1e-6 m"
+            assert not inside(p + TOL * normal).any(), "model reaches more than 1e-6 m beyond the outline"
+
+
+def same_region_as_the_model(rings, inside, bounds, n=160):
+    """A grid of points over the bounding box: inside the rings (even-odd) iff inside the model,
+    except within TOL of the outline."""
+    x0, y0, x1, y1 = bounds
+    g = np.stack(np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, 2 * n)), -1).reshape(-1, 2)
+    parity = np.zeros(len(g), bool)
+    for ring in rings:
+        parity ^= MplPath(ring).contains_points(g)
+    near = np.zeros(len(g), bool)
+    for ring in rings:
+        a, b = ring, np.roll(ring, -1, axis=0)
+        for k in range(len(a)):
+            ab = b[k] - a[k]
+            t = np.clip((g - a[k]) @ ab / (ab @ ab), 0, 1)
+            near |= np.linalg.norm(g - (a[k] + t[:, None] * ab), axis=1) < 2 * TOL
+    mismatch = (parity != inside(g)) & ~near
+    assert not mismatch.any(), g[mismatch][:5]
+    return parity.sum()
+
+
+def shoelace(ring):
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * (x @ np.roll(y, -1) - np.roll(x, -1) @ y)
+
+
+def dxf_rings(path):
+    doc = ezdxf.readfile(str(path))
+    assert doc.header["$INSUNITS"] == 4  # mm
+    return [np.array([(x, y) for x, y in e.get_points("xy")]) * 1e-3
+            for e in doc.modelspace().query("LWPOLYLINE") if e.dxf.layer == "OUTLINE" and e.closed]
+
+
+def l_frame():
+    """A Model that is no finger: an L of two members of different thickness, plus a brace."""
+    nodes = np.array([[0, 0], [0, 0.03], [0, 0.06], [0.02, 0.06], [0.04, 0.06]], float)
+    els = np.array([[0, 1], [1, 2], [2, 3], [3, 4], [1, 3]])
+    b, h = 0.01, np.array([2e-3, 2e-3, 1.5e-3, 1.5e-3, 1e-3])
+    return fr.Model(nodes, els, E=2e7, A=b * h, I=b * h**3 / 12, supports={0: "clamped"})
+
+
+FRAMES = {
+    "default FinRay": (lambda: fr.FinRay(h=0.002), 0.0),
+    "JointFinRay, thick sides, inclined ribs": (
+        lambda: fr.JointFinRay(h={"contact": 0.003, "back": 0.0025, "ribs": 0.0012}, inclination_deg=15,
+                               elems_per_segment=3), 0.0),
+    "simple, 2 ribs, top angle 40 deg": (lambda: fr.FinRay(n_crossbeams=2, connection="simple", h=0.004,
+                                                           top_angle_deg=40), 0.0),
+    "a Model (no base)": (l_frame, None),
+}
+
+
+@pytest.mark.parametrize("name", FRAMES)
+def test_dxf_outline_is_the_models_solid_to_1e_6_m(tmp_path, name):
+    make, base = FRAMES[name]
+    obj = make()
+    path = cad.to_dxf(obj, tmp_path / "f.dxf")
+    rings = dxf_rings(path)
+    inside = model_solid(getattr(obj, "model", obj), base)
+    boundary_follows_the_model(rings, inside)
+    pts = np.vstack(rings)
+    same_region_as_the_model(rings, inside, (pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max()))
+    if base is not None:  # a flat base: the lowest vertices lie on y = 0
+        assert pts[:, 1].min() == pytest.approx(0.0, abs=1e-9)
+    # the centerline layers hold every element, at the model's nodes, on the layer of its thickness
+    d = (obj.model if hasattr(obj, "model") else obj).description()
+    h = np.sqrt(12 * d["I"] / d["A"])
+    doc = ezdxf.readfile(str(path))
+    lines = [(np.array(e.dxf.start)[:2] * 1e-3, np.array(e.dxf.end)[:2] * 1e-3, e.dxf.layer)
+             for e in doc.modelspace().query("LINE")]
+    assert len(lines) == len(d["elements"])
+    for (a, b, layer), (i, j), hk in zip(lines, d["elements"], h):
+        assert np.abs(a - d["nodes"][i]).max() < 1e-12 and np.abs(b - d["nodes"][j]).max() < 1e-12
+        assert float(re.fullmatch(r"CENTERLINE_(.+)mm", layer).group(1)) * 1e-3 == pytest.approx(hk, rel=1e-9)
+    clamped = [np.array(e.dxf.location)[:2] * 1e-3 for e in doc.modelspace().query("POINT") if e.dxf.layer == "CLAMPED"]
+    assert len(clamped) == int(np.all(d["supports"], axis=1).sum())
+
+
+def test_the_holes_are_the_cells_between_the_ribs(tmp_path):
+    """k ribs close k cells (and the base cell is open to the base): k holes, each with the area
+    of its cell shrunk by the members, computed here from the junction coordinates."""
+    f = fr.FinRay(h=0.002)
+    out = cad.outline(f)
+    assert len(out.polygons) == 1 and len(out.polygons[0][1]) == f.n_crossbeams
+    X, c, b = f.nodes, f.contact_junctions, f.back_junctions
+    # cell between ribs j and j+1 (j = k: the top cell, up to the tip): the quadrilateral
+    # (or triangle) of centerlines, each side moved inward by h/2
+    from shapely.geometry import Polygon
+
+    areas = []
+    for j in range(1, f.n_crossbeams + 1):
+        quad = [X[c[j]], X[b[j]], X[b[j + 1]], X[c[j + 1]]] if j < f.n_crossbeams else [X[c[j]], X[b[j]], X[f.tip]]
+        areas.append(Polygon(quad).buffer(-0.001, join_style="mitre").area)
+    holes = sorted(out.polygons[0][1], key=shoelace, reverse=True)  # cw: smallest |area| first
+    for hole, want in zip(holes, sorted(areas)):
+        # vertices snapped to the 1 nm grid (cad.GRID) move the area by at most perimeter × GRID
+        perimeter = np.linalg.norm(np.roll(hole, -1, axis=0) - hole, axis=1).sum()
+        assert abs(-shoelace(hole) - want) <= perimeter * cad.GRID, (-shoelace(hole), want)
+
+
+def test_svg_outline_is_the_same_in_mm(tmp_path):
+    f = fr.FinRay(h=0.0015, inclination_deg=-10)
+    text = cad.to_svg(f, tmp_path / "f.svg").read_text()
+    assert re.search(r'width="[\d.]+mm" height="[\d.]+mm"', text)
+    d = re.search(r'<path id="outline"[^>]*\sd="([^"]+)"', text).group(1)
+    rings = [np.array([[float(v) for v in p.split(",")] for p in re.findall(r"-?[\d.]+,-?[\d.]+", sub)])
+             for sub in d.split("Z") if sub.strip()]
+    rings = [r * np.array([1e-3, -1e-3]) for r in rings]  # (x, -y) mm -> (x, y) m
+    inside = model_solid(f.model, 0.0)
+    boundary_follows_the_model(rings, inside)
+    assert len(rings) == 1 + f.n_crossbeams
+    area = sum(shoelace(r) for r in rings)
+    assert area == pytest.approx(cad.outline(f).area, rel=1e-12)
+
+
+def read_binary_stl(path):
+    data = path.read_bytes()
+    (n,) = struct.unpack_from("<I", data, 80)
+    assert len(data) == 84 + 50 * n
+    rec = np.frombuffer(data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]), count=n, offset=84)
+    return rec["v"].astype(float)
+
+
+@pytest.mark.parametrize("name", ["default FinRay", "JointFinRay, thick sides, inclined ribs"])
+def test_stl_is_watertight_with_the_volume_of_area_times_b(tmp_path, name):
+    make, _ = FRAMES[name]
+    obj = make()
+    b = 0.020  # [m]: the width both fingers are built with (FinRay's default)
+    paths = cad.export(obj, tmp_path / "f.dxf", tmp_path / "f.stl")
+    area_mm2 = sum(shoelace(r) for r in dxf_rings(paths[0])) * 1e6  # exteriors ccw +, holes cw -
+    tri = read_binary_stl(paths[1])  # (f, 3, 3) mm
+    # closed and consistently oriented: every directed edge appears once, its reverse once
+    keys = {tuple(p) for p in tri.reshape(-1, 3)}
+    index = {k: i for i, k in enumerate(sorted(keys))}
+    ids = np.array([[index[tuple(p)] for p in t] for t in tri])
+    directed = {}
+    for t in ids:
+        for a, c in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0])):
+            directed[(a, c)] = directed.get((a, c), 0) + 1
+    assert all(n == 1 for n in directed.values()), "an edge used twice in the same direction"
+    assert all((c, a) in directed for a, c in directed), "an open edge: the mesh is not watertight"
+    # signed volume by the divergence theorem vs the outline's area × b
+    volume = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0
+    surface = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    float32_shift = np.abs(tri).max() * 2.0**-23  # largest rounding of a float32 vertex [mm]
+    assert abs(volume - area_mm2 * b * 1e3) <= surface * float32_shift, (volume, area_mm2 * b * 1e3)
+    assert np.ptp(tri[:, :, 2]) == pytest.approx(b * 1e3, rel=1e-7)
+    # ... and trimesh, reading the file on its own, agrees
+    mesh = trimesh.load(paths[1])
+    assert mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
+    assert mesh.volume == pytest.approx(volume, rel=1e-9)
+    # the float64 mesh before the file: exact to rounding
+    v, f = cad.solid_mesh(obj)
+    t64 = v[f]
+    v64 = np.einsum("ij,ij->i", t64[:, 0], np.cross(t64[:, 1], t64[:, 2])).sum() / 6.0
+    assert v64 == pytest.approx(cad.outline(obj).area * b * 1e9, rel=1e-12)
+
+
+def test_different_widths_need_an_explicit_depth(tmp_path):
+    f = fr.FinRay(b={"contact": 0.02, "back": 0.02, "ribs": 0.015})
+    with pytest.raises(fr.GeometryError, match="widths b differ"):
+        cad.to_stl(f, tmp_path / "f.stl")
+    v, faces = cad.solid_mesh(f, b=0.02)
+    assert np.ptp(v[:, 2]) == pytest.approx(20.0)
+    with pytest.raises(fr.ModelError, match="unknown format"):
+        cad.export(f, tmp_path / "f.step")
+    with pytest.raises(fr.ModelError, match="thickness"):
+        cad.outline(f, thickness=-1.0)
+
+
+@pytest.mark.parametrize("module, call", [
+    ("ezdxf", lambda p: cad.to_dxf(fr.FinRay(), p / "f.dxf")),
+    ("shapely", lambda p: cad.outline(fr.FinRay())),
+    ("trimesh", lambda p: cad.to_stl(fr.FinRay(), p / "f.stl")),
+])
+def test_a_missing_optional_dependency_is_named(monkeypatch, tmp_path, module, call):
+    for name in list(sys.modules):
+        if name == module or name.startswith(module + "."):
+            monkeypatch.setitem(sys.modules, name, None)
+    monkeypatch.setitem(sys.modules, module, None)
+    with pytest.raises(fr.MissingDependencyError, match=r"finray_rs\[cad\]") as info:
+        call(tmp_path)
+    assert module in str(info.value) and isinstance(info.value, fr.FinRayError)
+
+
+def test_finray_export_command_writes_the_files(tmp_path, capsys):
+    from finray_rs.cli import main
+
+    out = [tmp_path / "f.dxf", tmp_path / "f.svg", tmp_path / "f.stl"]
+    assert main(["export", *map(str, out), "--crossbeams", "3", "--h", "1.5", "--top-angle", "30"]) == 0
+    assert all(p.stat().st_size > 0 for p in out)
+    text = capsys.readouterr().out
+    assert "mm" in text and str(out[2]) in text
+    import math
+
+    finger = fr.FinRay(n_crossbeams=3, height=72.0 * 1e-3, h=1.5 * 1e-3, b=20.0 * 1e-3, top_angle=math.radians(30.0))
+    rings = dxf_rings(out[0])
+    assert sum(shoelace(r) for r in rings) == pytest.approx(cad.outline(finger).area, rel=1e-12)
+    assert main(["export", str(tmp_path / "f.iges")]) == 1
+    assert "unknown format" in capsys.readouterr().err
+
+
+# --- a model from a drawing --------------------------------------------------------------------
+
+def draw_finray(path, finger, *, units=ezdxf.units.MM, scale=1e3, extra=None, supports=True, ribs_short=0.0):
+    """The centerlines of ``finger`` as a designer would draw them: each side one entity from
+    base to tip (the contact side a LINE, the back side a 2-point LWPOLYLINE), each rib a LINE
+    from the contact side to the back side, clamps as POINTs."""
+    doc = ezdxf.new("R2010", units=units)
+    msp = doc.modelspace()
+    X, c, b = finger.nodes * scale, finger.contact_junctions, finger.back_junctions
+    msp.add_line(tuple(X[c[0]]), tuple(X[finger.tip]), dxfattribs={"layer": "SIDES"})
+    msp.add_lwpolyline([tuple(X[b[0]]), tuple(X[finger.tip])], dxfattribs={"layer": "SIDES"})
+    for j in range(1, finger.n_crossbeams + 1):
+        end = X[b[j]] + (X[c[j]] - X[b[j]]) * (ribs_short / np.linalg.norm(X[c[j]] - X[b[j]]))
+        msp.add_line(tuple(X[c[j]]), tuple(end), dxfattribs={"layer": "RIBS"})
+    if supports:
+        for k in (c[0], b[0]):
+            msp.add_point(tuple(X[k]), dxfattribs={"layer": "CLAMPED"})
+    msp.add_text("Fin-Ray, centerlines", dxfattribs={"layer": "NOTES"})
+    if extra:
+        extra(msp, X)
+    doc.saveas(path)
+    return path
+
+
+def c2_displacement(frame_or_finger, xy, force=(0.8, 0.0)):
+    loads = np.zeros((len(frame_or_finger.nodes), 3))
+    i = int(np.argmin(np.linalg.norm(frame_or_finger.nodes - xy, axis=1)))
+    loads[i, :2] = force
+    return frame_or_finger.model.solve(loads).displacements[i]
+
+
+@pytest.mark.parametrize("units, scale", [(ezdxf.units.MM, 1e3), (ezdxf.units.M, 1.0)])
+def test_a_drawn_finray_is_the_parametric_finray(tmp_path, units, scale):
+    """Sides drawn as single entities, ribs ending on them (T-junctions split the sides), 4
+    elements per drawn segment: the same frame as FinRay(elems_per_segment=4), so the same
+    answer under 0.8 N at C2 (to rounding: the nodes are computed two ways)."""
+    finger = fr.FinRay(elems_per_segment=4, h={"contact": 0.001, "back": 0.001, "ribs": 0.0008})
+    path = draw_finray(tmp_path / "drawn.dxf", finger, units=units, scale=scale)
+    frame = cad.model_from_dxf(path, {"SIDES": 0.001, "RIBS": 0.0008}, elems_per_segment=4)
+    assert frame.model.n_elements == finger.model.n_elements and len(frame.nodes) == len(finger.nodes)
+    assert frame.units == ("mm" if scale == 1e3 else "m")
+    c2 = finger.nodes[finger.node(2)]
+    frame.node_at(*c2)
+    np.testing.assert_allclose(c2_displacement(frame, c2), c2_displacement(finger, c2), rtol=1e-9, atol=1e-15)
+
+
+def test_an_exported_finger_reads_back_as_the_same_model(tmp_path):
+    """to_dxf -> model_from_dxf (one element per drawn LINE): the same frame; the OUTLINE
+    layer is ignored, the CLAMPED points are the supports."""
+    finger = fr.FinRay(inclination_deg=10, h=0.0012)
+    path = cad.to_dxf(finger, tmp_path / "f.dxf")
+    frame = cad.model_from_dxf(path, 0.0012, elems_per_segment=1)
+    assert frame.model.n_free_dofs == finger.model.n_free_dofs
+    for node in (2, 4, 5):
+        xy = finger.nodes[finger.node(node)]
+        np.testing.assert_allclose(c2_displacement(frame, xy), c2_displacement(finger, xy), rtol=1e-9, atol=1e-15)
+
+
+def test_drawing_errors_are_named(tmp_path):
+    f = fr.FinRay()
+
+    def expect(error, match, **kw):
+        thickness = kw.pop("thickness", {"SIDES": 0.001, "RIBS": 0.001})
+        E = kw.pop("E", 2e7)
+        path = draw_finray(tmp_path / "bad.dxf", f, **kw)
+        with pytest.raises(error, match=match) as info:
+            cad.model_from_dxf(path, thickness, E=E)
+        assert isinstance(info.value, fr.GeometryError) or error is fr.ModelError
+        return info.value
+
+    err = expect(cad.OpenGeometryError, r"short of another member", ribs_short=0.5)
+    assert err.layer == "RIBS" and err.point is not None
+    expect(cad.DanglingMemberError, "joined to nothing",
+           extra=lambda msp, X: msp.add_line(tuple(X[f.tip]), tuple(X[f.tip] + (0, 20)), dxfattribs={"layer": "RIBS"}))
+    expect(cad.DrawingError, "cross at",
+           extra=lambda msp, X: msp.add_line((5, 5), (-5, 40), dxfattribs={"layer": "RIBS"}))
+    expect(cad.DrawingError, "no supports", supports=False)
+    expect(cad.DrawingError, "joined to no support",
+           extra=lambda msp, X: [msp.add_lwpolyline([(100, 0), (120, 0), (110, 15)], close=True,
+                                                    dxfattribs={"layer": "RIBS"})])
+    expect(cad.DrawingError, "only LINE, LWPOLYLINE and POLYLINE",
+           extra=lambda msp, X: msp.add_circle((10, 10), 3, dxfattribs={"layer": "RIBS"}))
+    expect(cad.DrawingError, "bulges",
+           extra=lambda msp, X: msp.add_lwpolyline([(0, 0, 0.5), (-10, 0)], format="xyb", dxfattribs={"layer": "RIBS"}))
+    expect(cad.DrawingError, "on no member end",
+           extra=lambda msp, X: msp.add_point((3, 3), dxfattribs={"layer": "CLAMPED"}))
+    expect(fr.ModelError, r"E: no value for layer\(s\) \['RIBS'\]", E={"SIDES": 2e7})
+    expect(cad.DrawingError, "no member lines on layers", thickness={"CONTACT": 0.001})
+    not_dxf = tmp_path / "not.dxf"
+    not_dxf.write_text("this is no drawing\n")
+    with pytest.raises(cad.DrawingError, match="not a readable DXF"):
+        cad.model_from_dxf(not_dxf, 0.001)
