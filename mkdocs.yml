@@ -9,6 +9,7 @@ nav:
   - API reference: api.md
   - Design: design.md
   - Contact: contact.md
+  - Export and CAD: export.md
   - Validation: validation.md
   - Benchmarks: benchmarks/bench.md
 not_in_nav: |
