@@ -8,6 +8,7 @@ from __future__ import annotations
 import re
 import struct
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -275,11 +276,32 @@ def test_finray_export_command_writes_the_files(tmp_path, capsys):
     assert "mm" in text and str(out[2]) in text
     import math
 
-    finger = fr.FinRay(n_crossbeams=3, height=72.0 * 1e-3, h=1.5 * 1e-3, b=20.0 * 1e-3, top_angle=math.radians(30.0))
+    finger = fr.FinRay(n_crossbeams=3, h=0.0015, top_angle=math.radians(30.0))
     rings = dxf_rings(out[0])
     assert sum(shoelace(r) for r in rings) == pytest.approx(cad.outline(finger).area, rel=1e-12)
     assert main(["export", str(tmp_path / "f.iges")]) == 1
     assert "unknown format" in capsys.readouterr().err
+    # a scene's finger, and its options refused beside --scene
+    scene = "examples/design_variants.toml"
+    root = Path(__file__).resolve().parents[1]
+    assert main(["export", str(tmp_path / "s.dxf"), "--scene", str(root / scene)]) == 0
+    want = cad.outline(fr.FinRay(inclination=math.radians(-10.0))).area
+    assert sum(shoelace(r) for r in dxf_rings(tmp_path / "s.dxf")) == pytest.approx(want, rel=1e-12)
+    assert main(["export", str(tmp_path / "s.dxf"), "--scene", str(root / scene), "--h-ribs", "0.5"]) == 1
+    assert "leave out --h-ribs" in capsys.readouterr().err
+    # per-member thickness: sides --h, ribs --h-ribs
+    assert main(["export", str(tmp_path / "r.dxf"), "--h", "1.2", "--h-ribs", "0.6"]) == 0
+    want = cad.outline(fr.FinRay(h={"contact": 0.0012, "back": 0.0012, "ribs": 0.0006})).area
+    assert sum(shoelace(r) for r in dxf_rings(tmp_path / "r.dxf")) == pytest.approx(want, rel=1e-12)
+
+
+def test_finray_export_without_the_cad_extra_says_what_to_install(monkeypatch, tmp_path, capsys):
+    from finray_rs.cli import main
+
+    monkeypatch.setitem(sys.modules, "ezdxf", None)
+    assert main(["export", str(tmp_path / "f.dxf")]) == 1
+    err = capsys.readouterr().err
+    assert "ezdxf" in err and "finray_rs[cad]" in err and "Traceback" not in err
 
 
 # --- a model from a drawing --------------------------------------------------------------------

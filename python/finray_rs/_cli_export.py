@@ -14,6 +14,8 @@ _EXAMPLES = """examples:
   finray export finger.dxf finger.svg finger.stl        the paper's finger, 1 mm members
   finray export rib3.stl --crossbeams 3 --h 1.2 --top-angle 30
   finray export f.dxf --scene examples/design_variants.toml   the scene's first finger
+  finray export optimum.stl --crossbeams 2 --top-angle 40 --inclination -10 --h 0.8
+                                 the optimum of `finray optimize` (README), 0.8 mm members
 """
 
 
@@ -31,16 +33,44 @@ def add_export(sub) -> None:
         epilog=_EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("files", nargs="+", metavar="FILE", help="output files: .dxf, .svg or .stl")
     p.add_argument("--scene", default=None, metavar="SCENE", help="take the first finger of a scene file")
-    p.add_argument("--crossbeams", type=bounded_int(1, 50), default=4, metavar="K", help="ribs (default 4)")
-    p.add_argument("--height", type=positive_float, default=72.0, metavar="MM", help="tip height [mm] (default 72)")
+    p.add_argument("--crossbeams", type=bounded_int(1, 50), default=None, metavar="K", help="ribs (default 4)")
+    p.add_argument("--height", type=positive_float, default=None, metavar="MM", help="tip height [mm] (default 72)")
     p.add_argument("--width", type=positive_float, default=None, metavar="MM",
                    help="base width [mm] (default 40); or --top-angle")
     p.add_argument("--top-angle", type=positive_float, default=None, metavar="DEG", help="tip angle [deg]")
-    p.add_argument("--inclination", type=finite_float, default=0.0, metavar="DEG", help="rib angle [deg] (default 0)")
-    p.add_argument("--connection", choices=("rigid", "simple"), default="rigid", help="rib joints (default rigid)")
-    p.add_argument("--h", type=positive_float, default=1.0, metavar="MM", help="member thickness [mm] (default 1)")
-    p.add_argument("--b", type=positive_float, default=20.0, metavar="MM",
+    p.add_argument("--inclination", type=finite_float, default=None, metavar="DEG", help="rib angle [deg] (default 0)")
+    p.add_argument("--connection", choices=("rigid", "simple"), default=None, help="rib joints (default rigid)")
+    p.add_argument("--h", type=positive_float, default=None, metavar="MM", help="member thickness [mm] (default 1)")
+    p.add_argument("--h-ribs", type=positive_float, default=None, metavar="MM",
+                   help="rib thickness [mm] (default: --h; the sides keep --h)")
+    p.add_argument("--b", type=positive_float, default=None, metavar="MM",
                    help="out-of-plane width [mm], the STL's depth (default 20)")
+
+
+_FINGER_OPTIONS = ("crossbeams", "height", "width", "top_angle", "inclination", "connection", "h", "h_ribs", "b")
+
+
+def _finger_kwargs(args: Namespace) -> dict:
+    """FinRay keyword arguments (SI, radians) from the options (mm, deg); unset ones keep
+    FinRay's defaults."""
+    kw: dict = {}
+    if args.crossbeams is not None:
+        kw["n_crossbeams"] = args.crossbeams
+    for name in ("height", "width", "b"):
+        if getattr(args, name) is not None:
+            kw[name] = getattr(args, name) / 1e3
+    if args.top_angle is not None:
+        kw["top_angle"] = math.radians(args.top_angle)
+    if args.inclination is not None:
+        kw["inclination"] = math.radians(args.inclination)
+    if args.connection is not None:
+        kw["connection"] = args.connection
+    h = 1.0 if args.h is None else args.h
+    if args.h_ribs is not None:
+        kw["h"] = {"contact": h / 1e3, "back": h / 1e3, "ribs": args.h_ribs / 1e3}
+    elif args.h is not None:
+        kw["h"] = h / 1e3
+    return kw
 
 
 def export_command(args: Namespace) -> int:
@@ -53,18 +83,14 @@ def export_command(args: Namespace) -> int:
         from .cad import export, outline
 
         if args.scene is not None:
+            given = [name for name in _FINGER_OPTIONS if getattr(args, name) is not None]
+            if given:
+                return error(f"--scene gives the finger: leave out --{given[0].replace('_', '-')}")
             from .scene import load_scene
 
-            spec = load_scene(args.scene).fingers[0]
-            finger = FinRay(**spec.params)
+            finger = FinRay(**load_scene(args.scene).fingers[0].params)
         else:
-            kw: dict = {"height": args.height * 1e-3, "n_crossbeams": args.crossbeams, "connection": args.connection,
-                        "inclination": math.radians(args.inclination), "h": args.h * 1e-3, "b": args.b * 1e-3}
-            if args.width is not None:
-                kw["width"] = args.width * 1e-3
-            if args.top_angle is not None:
-                kw["top_angle"] = math.radians(args.top_angle)
-            finger = FinRay(**kw)
+            finger = FinRay(**_finger_kwargs(args))
         shape = outline(finger)
         written = export(shape, *args.files)
     except FinRayError as exc:
