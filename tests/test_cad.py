@@ -281,6 +281,8 @@ def test_finray_export_command_writes_the_files(tmp_path, capsys):
     assert sum(shoelace(r) for r in rings) == pytest.approx(cad.outline(finger).area, rel=1e-12)
     assert main(["export", str(tmp_path / "f.iges")]) == 1
     assert "unknown format" in capsys.readouterr().err
+    assert main(["export", str(tmp_path / "no" / "such" / "dir" / "f.svg")]) == 1
+    assert "finray: error:" in capsys.readouterr().err
     # a scene's finger, and its options refused beside --scene
     scene = "examples/design_variants.toml"
     root = Path(__file__).resolve().parents[1]
@@ -396,3 +398,11 @@ def test_drawing_errors_are_named(tmp_path):
     not_dxf.write_text("this is no drawing\n")
     with pytest.raises(cad.DrawingError, match="not a readable DXF"):
         cad.model_from_dxf(not_dxf, 0.001)
+    with pytest.raises(cad.DrawingError, match="no such file"):
+        cad.model_from_dxf(tmp_path / "missing.dxf", 0.001)
+    with pytest.raises(fr.ModelError, match="elems_per_segment"):
+        cad.model_from_dxf(draw_finray(tmp_path / "ok.dxf", f), 0.001, elems_per_segment=0)
+    with pytest.raises(fr.ModelError, match="unknown support"):
+        cad.model_from_dxf(tmp_path / "ok.dxf", 0.001, supports={"FIX": "glued"})
+    with pytest.raises(fr.ModelError, match=r"thickness\['RIBS'\] must be a positive number"):
+        cad.model_from_dxf(tmp_path / "ok.dxf", {"SIDES": 0.001, "RIBS": -1.0})

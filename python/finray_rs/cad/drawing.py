@@ -15,7 +15,8 @@ How it becomes a model:
 3. Every resulting member segment, between two junctions, is meshed with ``elems_per_segment``
    beam elements (rigid joints), E·A and E·I from E, b and the layer's h (a b × h rectangle).
 
-Errors (all :class:`DrawingError`, a :class:`GeometryError`): an empty drawing or no
+Errors (all :class:`DrawingError`, a :class:`GeometryError`): a missing or unreadable
+file; an empty drawing or no
 supports; an unknown entity type on a member layer; two members that cross without a junction
 (:class:`DrawingError` names the point); a member end joined to nothing and not supported:
 :class:`OpenGeometryError` when another member passes within ``gap`` of it (a gap in the
@@ -214,7 +215,7 @@ def model_from_dxf(
     snap = number("snap", snap, positive=True, error=ModelError)
     path = Path(path)
     if not path.is_file():
-        raise OSError(f"cannot read {path}: no such file")
+        raise DrawingError(f"{path}: cannot read (no such file)")
     try:
         doc = ezdxf.readfile(str(path))
     except (OSError, ezdxf.DXFError, ValueError) as exc:  # ezdxf: IOError "is not a DXF file", structure errors
