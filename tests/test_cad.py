@@ -364,6 +364,31 @@ def test_an_exported_finger_reads_back_as_the_same_model(tmp_path):
         np.testing.assert_allclose(c2_displacement(frame, xy), c2_displacement(finger, xy), rtol=1e-9, atol=1e-15)
 
 
+def test_member_thicknesses_read_back_from_the_layer_names(tmp_path):
+    """to_dxf writes each element on CENTERLINE_<h>mm; model_from_dxf without a thickness
+    takes h from there: a finger of three thicknesses reads back as the same model."""
+    finger = fr.FinRay(h={"contact": 0.0012, "back": 0.001, "ribs": 0.0007}, n_crossbeams=3)
+    path = cad.to_dxf(finger, tmp_path / "f.dxf")
+    frame = cad.model_from_dxf(path, elems_per_segment=1)
+    assert sorted(set(frame.layer)) == ["CENTERLINE_0.7mm", "CENTERLINE_1.2mm", "CENTERLINE_1mm"]
+    d, mine = finger.model.description(), frame.model.description()
+    assert np.allclose(sorted(d["I"]), sorted(mine["I"]), rtol=1e-12, atol=0)
+    xy = finger.nodes[finger.node(2)]
+    np.testing.assert_allclose(c2_displacement(frame, xy), c2_displacement(finger, xy), rtol=1e-9, atol=1e-15)
+    plain = tmp_path / "plain.dxf"
+    draw_finray(plain, finger)
+    with pytest.raises(cad.DrawingError, match="no CENTERLINE_<h>mm layers"):
+        cad.model_from_dxf(plain)
+
+
+def test_a_member_grazing_the_base_has_no_flat_base():
+    m = fr.Model(np.array([[0.0, 0.0], [0.05, 0.0], [0.05, 0.03]]), np.array([[0, 1], [1, 2]]), E=2e7, A=2e-5,
+                 I=1.6e-12, supports={0: "clamped"})
+    with pytest.raises(fr.GeometryError, match="grazing angle"):
+        cad.outline(m, base=0.0)
+    assert len(cad.outline(m).polygons) == 1  # a Model has no base plane by default
+
+
 def test_drawing_errors_are_named(tmp_path):
     f = fr.FinRay()
 

@@ -27,6 +27,7 @@ entity handle and the point in the drawing's units.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Union
@@ -179,7 +180,7 @@ def _cross(a, b, c, d):
 
 def model_from_dxf(
     path,
-    thickness: LayerValue,
+    thickness: LayerValue | None = None,
     *,
     E: LayerValue = 2e7,
     b: LayerValue = 0.020,
@@ -193,7 +194,9 @@ def model_from_dxf(
     Args:
         path: the .dxf file.
         thickness: in-plane member thickness h [m]: one number for every layer that holds
-            lines, or ``{layer: h}``, whose layers are then the member layers.
+            lines, or ``{layer: h}``, whose layers are then the member layers; None (the
+            default): the layers named ``CENTERLINE_<h>mm`` (as :func:`finray_rs.cad.to_dxf`
+            writes them), each with the h of its name.
         E: Young's modulus [Pa] (2e7); b: out-of-plane width [m] (0.020): a number or
             ``{layer: value}``.
         elems_per_segment: beam elements per drawn segment between junctions (4).
@@ -224,6 +227,16 @@ def model_from_dxf(
     if code not in _UNITS:
         raise DrawingError(f"{path}: drawing units $INSUNITS = {code} are not supported (use mm, cm, m or in)")
     scale, unit = _UNITS[code], _UNIT_NAMES[code]
+    if thickness is None:
+        named = {}
+        for layer in doc.layers:
+            m = re.fullmatch(r"CENTERLINE_(\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)mm", layer.dxf.name)
+            if m:
+                named[layer.dxf.name] = float(m.group(1)) * 1e-3
+        if not named:
+            raise DrawingError(f"{path}: no CENTERLINE_<h>mm layers: give the member thickness (thickness=h or "
+                               "{layer: h} [m])")
+        thickness = named
     layers = set(thickness) if isinstance(thickness, Mapping) else None
     segs = _segments(doc, layers, scale)
     if not segs:
