@@ -102,6 +102,17 @@ def test_left_out_keys_take_their_documented_defaults():
     np.testing.assert_array_equal(np.array(res["cases"][0]["state"]), sol.displacements)
 
 
+def test_with_an_accuracy_target_a_finger_that_gives_its_mesh_keeps_it():
+    data = base_scene(fingers=[{"name": "fixed", "elems_per_segment": 3}, {"name": "adapted"}],
+                      accuracy={"target": 1e-2})
+    del data["finger"]
+    scene = parse_scene(data)
+    fixed, adapted = solve_scene(scene)
+    assert fixed["elems_per_segment"] == 3 and fixed["estimated_error"] is None
+    assert adapted["elems_per_segment"] is None and adapted["segment_elems"] is not None
+    assert adapted["estimated_error"] < 1e-2
+
+
 def test_a_load_combination_is_one_case_with_all_its_loads():
     """[[cases]]: the loads act together, equal to one direct solve of their sum (which the
     two single-load solves do not add up to: the model is nonlinear)."""
