@@ -37,25 +37,34 @@ pytest: build
 	$(PY) -m pytest tests -q
 
 # The wheel (abi3: one file for every CPython >= 3.9 on this platform) into target/wheels/. It reuses
-# the release build of `make build`, so it costs seconds.
+# the release build of `make build` (same profile and features), so after it the wheel takes ~1 s.
 WHEEL_VENV = target/wheel-venv
 NO_RUST_PATH := $(shell printf '%s' "$$PATH" | tr ':' '\n' | grep -v -e '\.cargo' -e rustup | paste -sd: -)
 
-wheel: build
+wheel: setup
 	rm -rf target/wheels
 	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin build --release --quiet
 
 # Install the wheel in a fresh venv with no Rust toolchain on PATH and smoke-test it from outside
 # the source tree (tests/wheel_smoke.py: import, a solve against the elastica, `finray --version`),
 # with $(PYTHON) and, when one is found (pyenv), the oldest Python the abi3 wheel is for (3.9).
+# For Python >= 3.10 the venv is made without pip (ensurepip alone takes longer than the rest) and
+# the build venv's pip installs into it (pip --python, which current pip allows for >= 3.10 only);
+# 3.9 gets a venv with its own pip. numpy comes from the index, as for a user.
+WHEEL_PIP_FLAGS = --quiet --no-compile --disable-pip-version-check
 PYTHON_OLDEST ?= $(firstword $(wildcard $(shell pyenv root 2>/dev/null)/versions/3.9*/bin/python3.9))
 
 wheel-test: wheel
 	whl=$$(ls "$$PWD"/target/wheels/finray_rs-*.whl) && \
 	for py in $(PYTHON) $(PYTHON_OLDEST); do \
 		rm -rf $(WHEEL_VENV) && \
-		PATH="$(NO_RUST_PATH)" $$py -m venv $(WHEEL_VENV) && \
-		PATH="$(NO_RUST_PATH)" $(WHEEL_VENV)/bin/pip install --quiet "$$whl" && \
+		if $$py -c 'import sys; sys.exit(sys.version_info < (3, 10))'; then \
+			PATH="$(NO_RUST_PATH)" $$py -m venv --without-pip $(WHEEL_VENV) && \
+			PATH="$(NO_RUST_PATH)" $(PIP) --python $(WHEEL_VENV)/bin/python install $(WHEEL_PIP_FLAGS) "$$whl"; \
+		else \
+			PATH="$(NO_RUST_PATH)" $$py -m venv $(WHEEL_VENV) && \
+			PATH="$(NO_RUST_PATH)" $(WHEEL_VENV)/bin/pip install $(WHEEL_PIP_FLAGS) "$$whl"; \
+		fi && \
 		(cd / && PATH="$(abspath $(WHEEL_VENV))/bin:$(NO_RUST_PATH)" python $(abspath tests/wheel_smoke.py) "$$whl") \
 		|| exit 1; \
 	done
