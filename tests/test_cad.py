@@ -308,15 +308,20 @@ def test_finray_export_without_the_cad_extra_says_what_to_install(monkeypatch, t
 
 # --- a model from a drawing --------------------------------------------------------------------
 
-def draw_finray(path, finger, *, units=ezdxf.units.MM, scale=1e3, extra=None, supports=True, ribs_short=0.0):
+def draw_finray(path, finger, *, units=ezdxf.units.MM, scale=1e3, extra=None, supports=True, ribs_short=0.0,
+                sides="two"):
     """The centerlines of ``finger`` as a designer would draw them: each side one entity from
-    base to tip (the contact side a LINE, the back side a 2-point LWPOLYLINE), each rib a LINE
-    from the contact side to the back side, clamps as POINTs."""
+    base to tip (the contact side a LINE, the back side a 2-point LWPOLYLINE; ``sides="one"``:
+    both as one POLYLINE C0 -> T -> B0), each rib a LINE from the contact side to the back
+    side, clamps as POINTs."""
     doc = ezdxf.new("R2010", units=units)
     msp = doc.modelspace()
     X, c, b = finger.nodes * scale, finger.contact_junctions, finger.back_junctions
-    msp.add_line(tuple(X[c[0]]), tuple(X[finger.tip]), dxfattribs={"layer": "SIDES"})
-    msp.add_lwpolyline([tuple(X[b[0]]), tuple(X[finger.tip])], dxfattribs={"layer": "SIDES"})
+    if sides == "one":
+        msp.add_polyline2d([tuple(X[c[0]]), tuple(X[finger.tip]), tuple(X[b[0]])], dxfattribs={"layer": "SIDES"})
+    else:
+        msp.add_line(tuple(X[c[0]]), tuple(X[finger.tip]), dxfattribs={"layer": "SIDES"})
+        msp.add_lwpolyline([tuple(X[b[0]]), tuple(X[finger.tip])], dxfattribs={"layer": "SIDES"})
     for j in range(1, finger.n_crossbeams + 1):
         end = X[b[j]] + (X[c[j]] - X[b[j]]) * (ribs_short / np.linalg.norm(X[c[j]] - X[b[j]]))
         msp.add_line(tuple(X[c[j]]), tuple(end), dxfattribs={"layer": "RIBS"})
@@ -337,13 +342,14 @@ def c2_displacement(frame_or_finger, xy, force=(0.8, 0.0)):
     return frame_or_finger.model.solve(loads).displacements[i]
 
 
-@pytest.mark.parametrize("units, scale", [(ezdxf.units.MM, 1e3), (ezdxf.units.M, 1.0)])
-def test_a_drawn_finray_is_the_parametric_finray(tmp_path, units, scale):
+@pytest.mark.parametrize("units, scale, sides", [(ezdxf.units.MM, 1e3, "two"), (ezdxf.units.M, 1.0, "two"),
+                                                 (ezdxf.units.MM, 1e3, "one")])
+def test_a_drawn_finray_is_the_parametric_finray(tmp_path, units, scale, sides):
     """Sides drawn as single entities, ribs ending on them (T-junctions split the sides), 4
     elements per drawn segment: the same frame as FinRay(elems_per_segment=4), so the same
     answer under 0.8 N at C2 (to rounding: the nodes are computed two ways)."""
     finger = fr.FinRay(elems_per_segment=4, h={"contact": 0.001, "back": 0.001, "ribs": 0.0008})
-    path = draw_finray(tmp_path / "drawn.dxf", finger, units=units, scale=scale)
+    path = draw_finray(tmp_path / "drawn.dxf", finger, units=units, scale=scale, sides=sides)
     frame = cad.model_from_dxf(path, {"SIDES": 0.001, "RIBS": 0.0008}, elems_per_segment=4)
     assert frame.model.n_elements == finger.model.n_elements and len(frame.nodes) == len(finger.nodes)
     assert frame.units == ("mm" if scale == 1e3 else "m")
