@@ -2,8 +2,9 @@
 
 Run by the venv the wheel was installed in, from outside the source tree, with no Rust
 toolchain on PATH: the package imports from that venv (not the checkout), its compiled core is
-the stable-ABI one, a solve agrees with the exact elastica of a cantilever, and the ``finray``
-command prints the version of the wheel it came from. Exits non-zero on any failure.
+the stable-ABI one, a solve agrees with the exact elastica of a cantilever, the ``finray``
+command prints the version of the wheel it came from, and without the ``cad`` extra the export
+says what to install. Exits non-zero on any failure.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 
@@ -47,6 +49,19 @@ def main(wheel: str) -> int:
     exe = Path(sys.prefix) / "bin" / "finray"
     out = subprocess.run([str(exe), "--version"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and out.stdout.strip() == f"finray {version}", (out.returncode, out.stdout, out.stderr)
+
+    # no extras installed: the cad functions and `finray export` say what to install
+    from finray_rs import cad
+
+    try:
+        cad.outline(finger)
+    except fr.MissingDependencyError as exc:
+        assert "finray_rs[cad]" in str(exc), exc
+    else:
+        raise AssertionError("cad.outline worked without the cad extra: is shapely in the fresh venv?")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run([str(exe), "export", "finger.dxf"], capture_output=True, text=True, timeout=60, cwd=tmp)
+    assert out.returncode == 1 and "finray_rs[cad]" in out.stderr and "Traceback" not in out.stderr, out.stderr
     print(f"wheel smoke test passed: {Path(wheel).name} in {sys.prefix} (Python {sys.version.split()[0]}), "
           f"core {core}, cantilever tip {np.round(tip, 5).tolist()}, FinRay C2 |d| = {d:.3f} mm, "
           f"{out.stdout.strip()}")
