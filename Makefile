@@ -30,7 +30,7 @@ run: build
 rust-checks:
 	cargo fmt --all -- --check
 	cargo clippy --all-targets -- -D warnings
-	cargo clippy --features python -- -D warnings
+	cargo clippy --features python,abi3 -- -D warnings
 	cargo test --release
 
 pytest: build
