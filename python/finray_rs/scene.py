@@ -51,7 +51,7 @@ Format (SI units; angles in degrees, keys ending in ``_deg``)::
 Required: at least one case, i.e. a ``[[loads]]`` or ``[[cases]]`` table (or ``[[objects]]``
 with ``[contact] travel``); each load's ``node``. Everything else has the default shown.
 The cases solved are the ``[[loads]]`` entries (one load each) followed by the ``[[cases]]``
-combinations, in file order; loads of a combination at the same node add up.
+combinations, each kind in file order; loads of a combination at the same node add up.
 
 Every field is validated; an error names the field (:class:`SceneError`).
 """
