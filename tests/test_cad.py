@@ -5,6 +5,7 @@ parametric FinRay, with named errors for drawings that are no frame."""
 
 from __future__ import annotations
 
+import os
 import re
 import struct
 import sys
@@ -12,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import finray_rs as fr
 
@@ -24,6 +27,8 @@ from scipy.spatial import Delaunay  # noqa: E402
 from finray_rs import cad  # noqa: E402
 
 TOL = 1e-6  # [m]: how closely the outline must follow the model's geometry
+# random designs of the property test (FINRAY_CAD_EXAMPLES=300 for a deeper search; 150 pass)
+RANDOM_DESIGNS = int(os.environ.get("FINRAY_CAD_EXAMPLES", "15"))
 
 
 # --- the model's solid, computed from nodes, elements and sections alone -------------------------
@@ -70,16 +75,24 @@ def model_solid(model, base):
 
 
 def boundary_follows_the_model(rings, inside):
-    """Every ring edge (at its midpoint and both ends) has the model's solid within TOL on its
-    inner side and none within TOL on its outer side (exteriors ccw, holes cw)."""
-    for ring in rings:
-        nxt = np.roll(ring, -1, axis=0)
-        d = nxt - ring
+    """Every ring edge (at its midpoint and near both ends) has the model's solid within TOL on
+    its inner side and none within TOL on its outer side (exteriors ccw, holes cw): the outline
+    is the model's boundary to 1e-6 m. A probe steps TOL from its edge, or less where another
+    edge of the outline is nearer than 2 TOL (in a sharp corner, or across a thin wall): half
+    that distance, so that it stays on its own edge's side."""
+    a = np.vstack(rings)
+    b = np.vstack([np.roll(r, -1, axis=0) for r in rings])
+    for f in (0.5, 0.02, 0.98):
+        p = a + f * (b - a)
+        d = b - a
         normal = np.column_stack([d[:, 1], -d[:, 0]]) / np.linalg.norm(d, axis=1)[:, None]  # outward
-        for f in (0.5, 0.02, 0.98):
-            p = ring + f * d
-            assert inside(p - TOL * normal).all(), "outline edge is outside the model by more than 1e-6 m"
-            assert not inside(p + TOL * normal).any(), "model reaches more than 1e-6 m beyond the outline"
+        ab = b - a  # distance of every probe point to every edge
+        t = np.clip(np.einsum("pkj,kj->pk", p[:, None, :] - a[None], ab) / np.einsum("kj,kj->k", ab, ab), 0, 1)
+        dist = np.linalg.norm(p[:, None, :] - (a[None] + t[..., None] * ab[None]), axis=2)
+        np.fill_diagonal(dist, np.inf)  # not its own edge
+        step = np.minimum(TOL, dist.min(axis=1) / 2)[:, None]
+        assert inside(p - step * normal).all(), "outline edge is outside the model by more than 1e-6 m"
+        assert not inside(p + step * normal).any(), "model reaches more than 1e-6 m beyond the outline"
 
 
 def same_region_as_the_model(rings, inside, bounds, n=160):
@@ -157,6 +170,39 @@ def test_dxf_outline_is_the_models_solid_to_1e_6_m(tmp_path, name):
         assert float(re.fullmatch(r"CENTERLINE_(.+)mm", layer).group(1)) * 1e-3 == pytest.approx(hk, rel=1e-9)
     clamped = [np.array(e.dxf.location)[:2] * 1e-3 for e in doc.modelspace().query("POINT") if e.dxf.layer == "CLAMPED"]
     assert len(clamped) == int(np.all(d["supports"], axis=1).sum())
+
+
+def mesh_is_closed_and_oriented(faces):
+    """Every directed edge of the triangles appears once and its reverse once."""
+    directed = {}
+    for t in faces:
+        for a, c in ((t[0], t[1]), (t[1], t[2]), (t[2], t[0])):
+            directed[(int(a), int(c))] = directed.get((int(a), int(c)), 0) + 1
+    return all(n == 1 for n in directed.values()) and all((c, a) in directed for a, c in directed)
+
+
+@settings(max_examples=RANDOM_DESIGNS, deadline=None)
+@given(k=st.integers(1, 6), top=st.floats(15.0, 45.0), incl=st.floats(-15.0, 15.0),
+       hc=st.floats(0.6, 3.0), hb=st.floats(0.6, 3.0), hr=st.floats(0.4, 2.5), simple=st.booleans())
+def test_random_fingers_export_the_models_solid(k, top, incl, hc, hb, hr, simple):
+    """Over random designs: the outline follows the model's solid to 1e-6 m, and the extruded
+    mesh is closed, consistently oriented, with the volume area × b."""
+    try:
+        finger = fr.FinRay(n_crossbeams=k, top_angle_deg=top, inclination_deg=incl,
+                           connection="simple" if simple else "rigid", elems_per_segment=2,
+                           h={"contact": hc * 1e-3, "back": hb * 1e-3, "ribs": hr * 1e-3})
+    except fr.GeometryError:
+        assume(False)
+    shape = cad.outline(finger)
+    rings = [r for ext, holes in shape.polygons for r in (ext, *holes)]
+    inside = model_solid(finger.model, 0.0)
+    boundary_follows_the_model(rings, inside)
+    same_region_as_the_model(rings, inside, shape.bounds(), n=50)
+    v, f = cad.solid_mesh(shape)
+    assert mesh_is_closed_and_oriented(f)
+    t = v[f]
+    volume = np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6.0
+    assert volume == pytest.approx(sum(shoelace(r) for r in rings) * 1e6 * 20.0, rel=1e-12)
 
 
 def test_the_holes_are_the_cells_between_the_ribs(tmp_path):
