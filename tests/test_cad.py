@@ -404,6 +404,22 @@ def test_a_drawn_finray_is_the_parametric_finray(tmp_path, units, scale, sides):
     np.testing.assert_allclose(c2_displacement(frame, c2), c2_displacement(finger, c2), rtol=1e-9, atol=1e-15)
 
 
+@settings(max_examples=10, deadline=None)
+@given(k=st.integers(1, 6), top=st.floats(15.0, 45.0), incl=st.floats(-15.0, 15.0), eps=st.integers(1, 4))
+def test_random_drawn_fingers_are_their_parametric_fingers(tmp_path_factory, k, top, incl, eps):
+    """A drawing's joints are rigid, so the reference is the rigid FinRay."""
+    try:
+        finger = fr.FinRay(n_crossbeams=k, top_angle_deg=top, inclination_deg=incl, elems_per_segment=eps)
+    except fr.GeometryError:
+        assume(False)
+    path = draw_finray(tmp_path_factory.mktemp("d") / "f.dxf", finger)
+    frame = cad.model_from_dxf(path, 0.001, elems_per_segment=eps)
+    assert frame.model.n_free_dofs == finger.model.n_free_dofs
+    xy = finger.nodes[finger.node(max(1, k // 2))]
+    np.testing.assert_allclose(c2_displacement(frame, xy, (0.3, 0.05)), c2_displacement(finger, xy, (0.3, 0.05)),
+                               rtol=1e-9, atol=1e-15)
+
+
 def test_an_exported_finger_reads_back_as_the_same_model(tmp_path):
     """to_dxf -> model_from_dxf (one element per drawn LINE): the same frame; the OUTLINE
     layer is ignored, the CLAMPED points are the supports."""
