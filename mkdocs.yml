@@ -12,6 +12,7 @@ nav:
   - Grasping: grasp.md
   - Accuracy: accuracy.md
   - Design optimization: optimization.md
+  - Export and CAD: export.md
   - Validation: validation.md
   - Validation at every point: validation_points.md
   - Benchmarks: benchmarks/bench.md
