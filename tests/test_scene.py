@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import finray_rs as fr
+import finray_rs.scene as scene_mod
 from finray_rs.cli import main
 from finray_rs.scene import SceneError, load_scene, parse_scene, solve_scene
 
@@ -87,14 +88,16 @@ def test_a_load_at_a_junction_the_finger_lacks_is_an_error():
 
 
 def test_left_out_keys_take_their_documented_defaults():
-    """No [finger], [solver], [output] or [accuracy]: the paper's finger with FinRay's default
-    mesh and Model.solve's defaults, all junctions 1..k reported."""
+    """No [finger], [solver], [output] or [accuracy]: the paper's finger geometry on the
+    validated joint model with its default mesh and Model.solve's defaults, all junctions 1..k
+    reported, and the fixed mesh's error estimated (Richardson on doubling it)."""
     scene = parse_scene({"loads": [{"node": 3, "force": [0.5, 0.0]}]}, source="bare.toml")
     assert scene.title == "bare" and scene.accuracy is None
     res = solve_scene(scene)[0]
-    finger = fr.FinRay()
+    finger = fr.JointFinRay(elems_per_segment=scene_mod.DEFAULT_ELEMS_PER_SEGMENT)
+    assert res["model"] == "joint"
     assert res["elems_per_segment"] == finger.elems_per_segment == 4
-    assert res["estimated_error"] is None
+    assert 0 < res["estimated_error"] < 0.05
     sol = finger.solve(3, 0.5)
     direct = np.array([sol.displacements[finger.node(i), :2] for i in range(1, 5)])
     assert res["cases"][0]["nodes"] == [1, 2, 3, 4]
@@ -108,7 +111,7 @@ def test_with_an_accuracy_target_a_finger_that_gives_its_mesh_keeps_it():
     del data["finger"]
     scene = parse_scene(data)
     fixed, adapted = solve_scene(scene)
-    assert fixed["elems_per_segment"] == 3 and fixed["estimated_error"] is None
+    assert fixed["elems_per_segment"] == 3 and fixed["estimated_error"] > 0
     assert adapted["elems_per_segment"] is None and adapted["segment_elems"] is not None
     assert adapted["estimated_error"] < 1e-2
 
@@ -155,7 +158,8 @@ def test_the_combined_example_solves_as_its_comment_says(capsys):
     out = capsys.readouterr().out
     assert "load 0.8 N at C2 + 0.3 N at the tip" in out and "load (0.8, 0) N at node 2" in out
     res = solve_scene(load_scene(EXAMPLES / "combined_loads.toml"))[0]
-    finger = fr.FinRay()
+    assert res["model"] == "joint"
+    finger = fr.JointFinRay(elems_per_segment=res["elems_per_segment"])
     loads = finger.point_load(2, 0.8) + finger.point_load(finger.n_crossbeams + 1, 0.3)
     np.testing.assert_array_equal(np.array(res["cases"][0]["state"]), finger.solve(2, 0.8).displacements)
     np.testing.assert_array_equal(np.array(res["cases"][1]["state"]), finger.model.solve(loads).displacements)
