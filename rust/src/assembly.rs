@@ -158,6 +158,25 @@ pub fn assemble_with_floor(
     floor2.sqrt()
 }
 
+/// The Rayleigh quotient `φᵀKφ / φᵀφ` of the tangent at `state` for a mode `phi` given at
+/// the free dofs (`free_dofs[i]` the global dof of free dof i), summed element by element in
+/// the factored form of [`element::mode_energy`]: accurate where the tangent's entries are
+/// dominated by axial stiffness far above the eigenvalue (nearly inextensible members).
+pub fn rayleigh_quotient(model: &Model, state: &[f64], phi: &[f64], free_dofs: &[usize]) -> f64 {
+    let mut global = vec![0.0; model.n_dofs()];
+    for (&g, &v) in free_dofs.iter().zip(phi) {
+        global[g] = v;
+    }
+    let norm2: f64 = phi.iter().map(|v| v * v).sum();
+    let mut e = 0.0;
+    for (k, el) in model.elements().iter().enumerate() {
+        let p = model.element_dofs(k, state);
+        let f = model.element_dofs(k, &global);
+        e += element::mode_energy(&el.geometry, &el.section, el.releases, &p, &f);
+    }
+    e / norm2
+}
+
 /// The full (unconstrained, 3n×3n) tangent as a dense row-major array. For tests and small
 /// models only: the solvers never form it.
 pub fn tangent_dense(model: &Model, state: &[f64]) -> Vec<f64> {

@@ -262,6 +262,34 @@ pub fn force_tangent_floor(
     (q, k, floor)
 }
 
+/// `φᵀ K_e φ` for the element's tangent at dofs `p` and a mode `φ` (6), in the factored form
+/// `EA/L0 (b1·φ)² + [b2·φ, b3·φ] C_b [b2·φ, b3·φ]ᵀ + N/L (z·φ)² + 2(M1+M2)/L² (r·φ)(z·φ)`
+/// with the dot products taken on end differences. Forming `K_e φ` first would leave a
+/// round-off of `ε·EA/L0·|φ|` that swamps the bending part of a nearly inextensible mode
+/// (EA L0²/EI ≫ 1); here the stiff term is the square of an accurately computed stretch.
+pub fn mode_energy(
+    g: &Geometry,
+    sec: &Section,
+    releases: Releases,
+    p: &[f64; 6],
+    phi: &[f64; 6],
+) -> f64 {
+    let ls = local_state(g, sec, releases, p);
+    let (du, dw) = (phi[3] - phi[0], phi[4] - phi[1]);
+    let r_phi = ls.c * du + ls.s * dw;
+    let z_phi = ls.c * dw - ls.s * du;
+    let inv_l = 1.0 / ls.l;
+    let b2 = phi[2] - z_phi * inv_l;
+    let b3 = phi[5] - z_phi * inv_l;
+    let cb = bending_matrix(sec.ei, g.l0, sec.shear_parameter(g.l0), releases);
+    sec.ea / g.l0 * r_phi * r_phi
+        + cb[0][0] * b2 * b2
+        + (cb[0][1] + cb[1][0]) * b2 * b3
+        + cb[1][1] * b3 * b3
+        + ls.n * inv_l * z_phi * z_phi
+        + 2.0 * (ls.m[0] + ls.m[1]) * inv_l * inv_l * r_phi * z_phi
+}
+
 /// Total rotation [rad] of an element end given its node's rotation convention: for a rigid
 /// end the node's θ; for a released end, the rotation at which its moment vanishes
 /// (chord rotation α plus the condensed local rotation). Returned relative to the node's
@@ -394,6 +422,23 @@ mod tests {
         let ls = local_state(&g, &sec, [false, false], &p);
         assert!((ls.theta_l[0] - 0.05).abs() < 1e-12);
         assert!((ls.theta_l[1] + 0.05).abs() < 1e-12);
+    }
+
+    #[test]
+    fn mode_energy_is_the_quadratic_form_of_the_tangent() {
+        let (g, sec) = element();
+        let p = [0.01, -0.02, 0.3, 0.05, 0.1, -0.2];
+        let phi = [0.3, -0.7, 0.2, -0.4, 0.9, 0.5];
+        for rel in [[false, false], [true, false], [false, true], [true, true]] {
+            let (_, k) = force_and_tangent(&g, &sec, rel, &p);
+            let v = Vec6::from_row_slice(&phi);
+            let dense = (v.transpose() * k * v)[(0, 0)];
+            let e = mode_energy(&g, &sec, rel, &p, &phi);
+            assert!(
+                (e - dense).abs() <= 1e-12 * dense.abs().max(1.0),
+                "{rel:?}: {e} vs {dense}"
+            );
+        }
     }
 
     #[test]

@@ -188,6 +188,8 @@ pub struct Factorization<'s> {
     l_values: Vec<f64>,
     mem: MemBuffer,
     valid: bool,
+    /// pivots below this fraction of their diagonal entry count as zero
+    singular_ratio: f64,
 }
 
 impl<'s> Factorization<'s> {
@@ -199,7 +201,16 @@ impl<'s> Factorization<'s> {
             l_values: vec![0.0; symbolic.cholesky.len_val()],
             mem: MemBuffer::new(symbolic.scratch),
             valid: false,
+            singular_ratio: SINGULAR_PIVOT_RATIO,
         }
+    }
+
+    /// Set the fraction of its diagonal entry below which a pivot counts as zero (default
+    /// 1e-13); returns the previous one. Locating a critical point lowers it to 0 (only an
+    /// exactly zero or non-finite pivot fails): there a tiny pivot is what is sought, and its
+    /// sign is not trusted on its own (see [`crate::control::critical`]).
+    pub fn set_singular_ratio(&mut self, ratio: f64) -> f64 {
+        std::mem::replace(&mut self.singular_ratio, ratio)
     }
 
     /// Factorize the matrix with the given upper-triangle values (pattern of the symbolic).
@@ -241,7 +252,7 @@ impl<'s> Factorization<'s> {
             let orig = sym.perm_fwd[k];
             let a_kk = values[sym.diag[orig]].abs();
             let ratio = d.abs() / a_kk.max(f64::MIN_POSITIVE);
-            if !d.is_finite() || ratio < SINGULAR_PIVOT_RATIO {
+            if !d.is_finite() || d == 0.0 || ratio < self.singular_ratio {
                 return Err(FactorError::Singular {
                     free_dof: orig,
                     ratio,

@@ -18,6 +18,7 @@ use super::continuation::{
     corrector, Bordered, Constraint, Converged, CriticalKind, CriticalPoint, StepStart,
 };
 use super::{NewtonOptions, Workspace};
+use crate::assembly::rayleigh_quotient;
 
 /// A critical point whose mode has |φᵀF|/(‖φ‖‖F‖) at least this is a limit point.
 pub const LIMIT_ALIGNMENT: f64 = 1e-2;
@@ -277,8 +278,19 @@ pub fn locate(
     let mut trial = br.start.state.to_vec();
     let mut y = vec![0.0; nf];
     let neg_a = br.negative_before;
+    // g > 0 on the start's side of the crossing: the crossing eigenvalue falls through zero
+    // when the count rises. The bracket ends take the sign from their pivot counts; the
+    // probes inside it from their Rayleigh quotient, whose sign stays reliable where a
+    // pivot's does not (a pivot near ε times its diagonal entry).
+    let rising = br.end.negative > neg_a;
     let signed = |p: &Probe| {
-        if p.negative == neg_a {
+        if p.t < 1.0 {
+            if rising {
+                p.mu
+            } else {
+                -p.mu
+            }
+        } else if p.negative == neg_a {
             p.mu.abs()
         } else {
             -p.mu.abs()
@@ -296,6 +308,7 @@ pub fn locate(
         lambda_peak: br.start.lambda_peak,
         factorized: false,
     };
+    let saved_ratio = ws.factor.set_singular_ratio(0.0);
     if opts.locate && g_lo.is_finite() && g_hi.is_finite() {
         for _ in 0..60 {
             let width = hi.t - lo_t;
@@ -310,7 +323,11 @@ pub fn locate(
             let probe = match corrector(ws, b, &start, &mut trial, fref, fref_norm, &*c, newton) {
                 Ok(conv) => {
                     let mut mode = best.mode.clone();
-                    let mu = smallest_eigenpair(ws, &mut mode, &mut y);
+                    smallest_eigenpair(ws, &mut mode, &mut y);
+                    // The eigenvalue as the element-wise Rayleigh quotient of the mode: the
+                    // solves' estimate carries a round-off of ε·‖K‖ (the axial stiffness),
+                    // far above the eigenvalue near a bifurcation of stiff members.
+                    let mu = rayleigh_quotient(ws.model, &trial, &mode, &ws.free_dofs);
                     Probe {
                         t,
                         state: trial.clone(),
@@ -320,9 +337,20 @@ pub fn locate(
                         mode,
                     }
                 }
-                Err(_) => break,
+                Err(e) => {
+                    if std::env::var("FR_DEBUG").is_ok() {
+                        eprintln!("locate: corrector failed at t={t}: {e}");
+                    }
+                    break;
+                }
             };
             let g = signed(&probe);
+            if std::env::var("FR_DEBUG").is_ok() {
+                eprintln!(
+                    "locate: t={t:.12} lam={:.12} neg={} mu={:e} g={g:e}",
+                    probe.lambda, probe.negative, probe.mu
+                );
+            }
             if probe.mu.abs() < best.mu.abs() {
                 best = probe.clone();
             }
@@ -343,6 +371,7 @@ pub fn locate(
             }
         }
     }
+    ws.factor.set_singular_ratio(saved_ratio);
     // Classify with the mode at the best point.
     let f = &b.f_free;
     let fnorm = f.iter().map(|v| v * v).sum::<f64>().sqrt();
