@@ -447,8 +447,11 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
             fref_norm,
             &ctl.newton,
         );
-        if located.is_some() {
+        if let Some(cp) = &located {
             factorized = false;
+            if let Some(e) = watch.unreliable(cp, lambda, &ctl.newton) {
+                return Err(fail(e, trace, &mut ws, lambda, fref));
+            }
         }
         // Landing exactly on the maximum load factor. The step reached it if its end or its
         // critical point (a load maximum inside the step) is at or above it; when the

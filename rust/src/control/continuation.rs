@@ -164,6 +164,7 @@ pub fn corrector(
     b.du.fill(0.0);
     let mut dl = 0.0;
     let mut first_residual = f64::NAN;
+    let mut prev_rel = f64::INFINITY;
     let fn_ = if fref_norm > 0.0 { fref_norm } else { 1.0 };
     if !start.factorized {
         ws.assembled = false;
@@ -217,7 +218,12 @@ pub fn corrector(
         }
         // A residual at its float64 floor (very stiff members) cannot improve any more:
         // accept it there, like load control does; never a residual above both.
-        let at_floor = super::at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
+        // Only once Newton stopped improving (the floor estimate is an upper bound): a
+        // residual still falling is iterated on, as in load control.
+        let stagnated = it >= 2 && rel >= 0.5 * prev_rel;
+        prev_rel = rel;
+        let at_floor =
+            stagnated && super::at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
         if it > 0
             && (rel <= opts.tol || at_floor)
             && corr <= opts.tol_disp

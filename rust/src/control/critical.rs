@@ -14,6 +14,7 @@
 //!   because φᵀF/(‖φ‖‖F‖) near a bifurcation is polluted by round-off: there the
 //!   antisymmetric stiffness vanishes, so residual-level errors grow into the state.
 
+use super::arclength::LoadTarget;
 use super::continuation::{
     corrector, Bordered, Constraint, Converged, CriticalKind, CriticalPoint, StepStart,
 };
@@ -22,6 +23,16 @@ use crate::assembly::rayleigh_quotient;
 
 /// A critical point whose mode has |φᵀF|/(‖φ‖‖F‖) at least this is a limit point.
 pub const LIMIT_ALIGNMENT: f64 = 1e-2;
+
+/// A critical point is reported only when the equilibrium state that locates it has a
+/// relative residual of at most this (or the solve's `tol`, if larger). The located load
+/// factor is off by a few times that residual (measured on a shallow arch at EA/EI = 1e7 to
+/// 1e10: 0.2–3×), since a residual acts as a load imperfection; so this keeps a located
+/// point within ~1e-6 of the discrete model's. States of very stiff members reach only
+/// their float64 floor (`ε·EA/L0·|u|` in the axial forces, far above `tol` for
+/// EA L0²/EI ≳ 1e9): there the trace ends in [`crate::Error::CriticalPoint`] instead of
+/// reporting a point it cannot locate.
+pub const MAX_LOCATION_RESIDUAL: f64 = 3e-7;
 
 /// Options of critical-point handling.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,7 +43,7 @@ pub struct CriticalOptions {
     pub locate: bool,
     /// a mode with |φᵀF|/(‖φ‖‖F‖) below this is a bifurcation
     pub bifurcation_tol: f64,
-    /// relative size |μ|/μ_bracket of the eigenvalue at which location stops
+    /// location stops when the bracket's width in λ is below this, relative to max(|λ|, λ_peak)
     pub tol: f64,
     /// stop the path after this many critical points (None: never)
     pub max_critical: Option<usize>,
@@ -129,6 +140,8 @@ pub struct Probe {
     pub mu: f64,
     /// its eigenvector (free dofs, unit)
     pub mode: Vec<f64>,
+    /// relative residual the state converged to
+    pub residual: f64,
 }
 
 /// Everything about the bracketing step that locating needs.
@@ -158,6 +171,8 @@ pub struct CriticalWatch {
     next_mu: f64,
     next_mode: Vec<f64>,
     scratch: Vec<f64>,
+    /// relative residual of the state that located the last critical point
+    pub located_residual: f64,
 }
 
 impl CriticalWatch {
@@ -180,6 +195,7 @@ impl CriticalWatch {
             next_negative: negative,
             next_mu: mu,
             scratch,
+            located_residual: 0.0,
         }
     }
 
@@ -232,14 +248,41 @@ impl CriticalWatch {
                 negative: self.next_negative,
                 mu: self.next_mu,
                 mode: self.next_mode.clone(),
+                residual: conv.residual,
             },
             negative_before: self.negative,
             mu_before: self.mu,
             step,
         };
-        Some(locate(
-            ws, b, &br, fref, fref_norm, newton, constraint, &self.opts,
-        ))
+        let (cp, residual) = locate(ws, b, &br, fref, fref_norm, newton, constraint, &self.opts);
+        self.located_residual = residual;
+        Some(cp)
+    }
+
+    /// The error that ends a trace when the critical point `cp` just located cannot be
+    /// trusted to the location accuracy ([`MAX_LOCATION_RESIDUAL`]), else None.
+    pub fn unreliable(
+        &self,
+        cp: &CriticalPoint,
+        lambda: f64,
+        newton: &NewtonOptions,
+    ) -> Option<crate::Error> {
+        let limit = MAX_LOCATION_RESIDUAL.max(newton.tol);
+        if self.located_residual <= limit {
+            return None;
+        }
+        Some(crate::Error::CriticalPoint(format!(
+            "a {} was found near λ = {:.6} (between λ = {lambda:.6} and the next state), but the \
+             equilibrium states there reach only a relative residual of {:.1e}, above the {limit:.0e} \
+             needed to locate it to ~1e-6: their axial forces are at the float64 round-off floor \
+             (members very stiff axially, EA·L0²/EI ≳ 1e9). The load factor located there would \
+             be off by a few times that residual, so no point is reported; the path up to λ = \
+             {lambda:.6} is kept. Softer members (a smaller A, e.g. EA·L0²/EI ≤ 1e8) give the \
+             same critical load to that order.",
+            cp.kind.as_str(),
+            cp.load_factor,
+            self.located_residual
+        )))
     }
 
     /// The end of the step last checked was replaced (a landing re-solve) by a state with
@@ -273,7 +316,7 @@ pub fn locate(
     newton: &NewtonOptions,
     constraint: &dyn Fn(f64) -> Box<dyn Constraint>,
     opts: &CriticalOptions,
-) -> CriticalPoint {
+) -> (CriticalPoint, f64) {
     let nf = ws.free_dofs.len();
     let mut trial = br.start.state.to_vec();
     let mut y = vec![0.0; nf];
@@ -300,7 +343,14 @@ pub fn locate(
     let mut hi = br.end.clone();
     let mut g_hi = signed(&hi);
     let mut best = hi.clone();
-    let mu_scale = g_lo.abs().max(g_hi.abs()).max(f64::MIN_POSITIVE);
+    let mut lo_lambda = br.start.lambda;
+    let lam_ref = br
+        .start
+        .lambda
+        .abs()
+        .max(br.end.lambda.abs())
+        .max(br.start.lambda_peak)
+        .max(f64::MIN_POSITIVE);
     let mut side = 0i32; // Illinois: which end was kept last
     let start = StepStart {
         state: br.start.state,
@@ -311,8 +361,13 @@ pub fn locate(
     let saved_ratio = ws.factor.set_singular_ratio(0.0);
     if opts.locate && g_lo.is_finite() && g_hi.is_finite() {
         for _ in 0..60 {
+            // Stop on the bracket's width in λ, not on |μ|: μ relative to the bracket ends'
+            // says little about λ (a slope dμ/dλ of 1e-3 of μ_bracket per unit λ is common).
             let width = hi.t - lo_t;
-            if width <= 1e-12 || best.mu.abs() <= opts.tol * mu_scale {
+            if width <= 1e-12
+                || (hi.lambda - lo_lambda).abs() <= opts.tol * lam_ref
+                || best.mu == 0.0
+            {
                 break;
             }
             let mut t = lo_t - g_lo * width / (g_hi - g_lo);
@@ -320,7 +375,16 @@ pub fn locate(
                 t = 0.5 * (lo_t + hi.t);
             }
             let c = constraint(t);
-            let probe = match corrector(ws, b, &start, &mut trial, fref, fref_norm, &*c, newton) {
+            let mut solved = corrector(ws, b, &start, &mut trial, fref, fref_norm, &*c, newton);
+            if solved.is_err() && hi.lambda != lo_lambda {
+                // Close to a bifurcation the step's constraint may lose its root (the
+                // near-null mode amplifies the corrections); where λ is monotonic across the
+                // bracket, the point at the interpolated load factor is found with λ held.
+                let lam_t = lo_lambda + (t - lo_t) / (hi.t - lo_t) * (hi.lambda - lo_lambda);
+                let held = LoadTarget(lam_t - br.start.lambda);
+                solved = corrector(ws, b, &start, &mut trial, fref, fref_norm, &held, newton);
+            }
+            let probe = match solved {
                 Ok(conv) => {
                     let mut mode = best.mode.clone();
                     smallest_eigenpair(ws, &mut mode, &mut y);
@@ -335,27 +399,18 @@ pub fn locate(
                         negative: conv.inertia.negative,
                         mu,
                         mode,
+                        residual: conv.residual,
                     }
                 }
-                Err(e) => {
-                    if std::env::var("FR_DEBUG").is_ok() {
-                        eprintln!("locate: corrector failed at t={t}: {e}");
-                    }
-                    break;
-                }
+                Err(_) => break,
             };
             let g = signed(&probe);
-            if std::env::var("FR_DEBUG").is_ok() {
-                eprintln!(
-                    "locate: t={t:.12} lam={:.12} neg={} mu={:e} g={g:e}",
-                    probe.lambda, probe.negative, probe.mu
-                );
-            }
             if probe.mu.abs() < best.mu.abs() {
                 best = probe.clone();
             }
             if g > 0.0 {
                 lo_t = probe.t;
+                lo_lambda = probe.lambda;
                 g_lo = g;
                 if side == -1 {
                     g_hi *= 0.5;
@@ -420,7 +475,8 @@ pub fn locate(
     let mut state = best.state.clone();
     ws.model.complete_state(&mut state);
     ws.assembled = false;
-    CriticalPoint {
+    let residual = best.residual;
+    let cp = CriticalPoint {
         kind,
         load_factor: best.lambda,
         state,
@@ -431,5 +487,6 @@ pub fn locate(
         negative_after: br.end.negative,
         step: br.step,
         bracket: best.t,
-    }
+    };
+    (cp, residual)
 }

@@ -231,6 +231,9 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &DisplacementControl) -> TraceRes
             fref_norm,
             &ctl.newton,
         ) {
+            if let Some(e) = watch.unreliable(&cp, lambda, &ctl.newton) {
+                return Err(fail(e, trace, &mut ws, lambda, fref));
+            }
             trace.critical.push(cp);
             factorized = false;
         }
