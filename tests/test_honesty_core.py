@@ -231,3 +231,94 @@ def test_the_force_that_holds_a_joint_finger_displacement_produces_it():
     loads = np.zeros((j.model.n_nodes, 3))
     loads[node, 0] = F
     assert j.model.solve(loads).states[-1][node, 0] == pytest.approx(0.005, rel=1e-6)
+
+
+# ---------------------------------------------------------------------------------------
+# item 2: the bifurcation of a nearly inextensible arch
+# ---------------------------------------------------------------------------------------
+
+
+def stiff_arch(ratio, n=80, half_deg=10.0):
+    """Pinned shallow arch R = 100, 80 elements, E = 1e6, I = 0.5³/12, EA/EI = ``ratio``;
+    unit downward load at the crown."""
+    a = np.radians(half_deg)
+    t = np.pi / 2 + a - 2 * a * np.arange(n + 1) / n
+    nodes = np.c_[100 * np.cos(t), 100 * np.sin(t)]
+    elements = np.c_[np.arange(n), np.arange(1, n + 1)]
+    I = 0.5**3 / 12
+    m = Model(nodes, elements, E=1e6, A=ratio * I, I=I, supports={0: "pinned", n: "pinned"})
+    F = np.zeros((n + 1, 3))
+    F[n // 2, 1] = -1.0
+    return m, F
+
+
+def numpy_critical_load(m, F, dlam=10.0):
+    """The load factor at which the constrained tangent's smallest eigenvalue (numpy eigvalsh)
+    changes sign on the primary path, each state by Newton with numpy's dense solve; the root
+    by Illinois regula falsi in λ to 1e-11 relative."""
+    free = ~m.fixed.reshape(-1)
+
+    def equilibrium(lam, u):
+        u = u.reshape(-1).copy()
+        last = np.inf
+        for it in range(40):
+            r = (m.internal_force(u.reshape(-1, 3)) - lam * F).reshape(-1)[free]
+            du = np.linalg.solve(m.tangent_dense(u.reshape(-1, 3))[np.ix_(free, free)], -r)
+            u[free] += du
+            d = np.max(np.abs(du))
+            if d < 1e-14 * np.max(np.abs(u)) or (it > 3 and d > 0.5 * last):
+                break
+            last = d
+        u = u.reshape(-1, 3)
+        return u, np.linalg.eigvalsh(m.tangent_dense(u)[np.ix_(free, free)])[0]
+
+    a, ua = 0.0, np.zeros((m.n_nodes, 3))
+    ga = equilibrium(a, ua)[1]
+    while True:
+        b = a + dlam
+        ub, gb = equilibrium(b, ua)
+        if gb < 0:
+            break
+        a, ua, ga = b, ub, gb
+    side = 0
+    for _ in range(100):
+        c = b - gb * (b - a) / (gb - ga)
+        uc, gc = equilibrium(c, ua)
+        if gc > 0:
+            a, ua, ga = c, uc, gc
+            gb *= 0.5 if side == -1 else 1.0
+            side = -1
+        else:
+            b, gb = c, gc
+            ga *= 0.5 if side == 1 else 1.0
+            side = 1
+        if b - a < 1e-11 * b:
+            break
+    return 0.5 * (a + b)
+
+
+def test_the_bifurcation_of_a_nearly_inextensible_arch_is_located_to_1e_6_or_raises():
+    # The located load factor used to be 1 % off at EA/EI >= 1e8 (a pivot below 1e-13 of its
+    # diagonal, i.e. the critical point itself, ended the location; the eigenvalue came from
+    # solves with a round-off of eps * EA/L0). numpy's critical loads at EA/EI = 1e3, 1e4,
+    # 1e5 (where dense eigvalsh resolves the eigenvalue) give the larger ratios by a
+    # quadratic in 1/ratio: the discrete model's load is smooth in the axial compliance.
+    refs = {r: numpy_critical_load(*stiff_arch(r)) for r in (1e3, 1e4, 1e5)}
+    x = np.array([1 / r for r in refs])
+    coef = np.polyfit(x, np.array(list(refs.values())), 2)
+    for r in (1e3, 1e5, 1e8, 1e10, 1e12):
+        ref = refs.get(r, np.polyval(coef, 1 / r))
+        m, F = stiff_arch(r)
+        try:
+            sol = m.solve_arclength(F, initial_load_step=5.0, max_load_factor=1e4, max_critical_points=1)
+        except CriticalPointError as exc:
+            # states at their float64 floor (EA L0^2/EI ~ 2e9 and up) cannot locate it
+            assert r >= 1e9, (r, str(exc))
+            assert "float64 round-off floor" in str(exc)
+            assert len(exc.solution.load_factors) > 1
+            assert np.max(exc.solution.load_factors) < ref
+            continue
+        assert sol.stop_reason == "critical_points", (r, sol.stop_reason)
+        (c,) = sol.critical_points
+        assert c.kind == "bifurcation"
+        assert abs(c.load_factor - ref) <= 1e-6 * ref, (r, c.load_factor, ref)

@@ -544,7 +544,7 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
         trace.path.negative_pivots[step_index + 1] = Some(watch.negative());
         trace.path_length.push(length);
         // Adapt the arc length to the convergence rate.
-        let ratio = (ctl.target_iterations as f64 / conv.iterations.max(1) as f64).sqrt();
+        let ratio = (ctl.target_iterations as f64 / conv.iterations_to_floor.max(1) as f64).sqrt();
         ds = (ds * ratio.clamp(0.5, 2.0)).clamp(ds_min, ds_max);
         if let Some(r) = stop_reason(
             ctl,

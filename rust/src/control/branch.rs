@@ -298,6 +298,10 @@ pub fn switch_branch(
     }
     trace.path.push(lambda_c, &state_c, 0, rel);
     trace.path_length.push(0.0);
+    // The bifurcation state is located to the point where its tangent is singular: only an
+    // exactly zero pivot counts as singular there (as while locating it); the first step onto
+    // the branch, started near it, too. The default threshold is back before the trace goes on.
+    let saved_ratio = ws.factor.set_singular_ratio(0.0);
     let inertia_c = match ws.factorize() {
         Ok(i) => i,
         Err(e) => {
@@ -461,6 +465,7 @@ pub fn switch_branch(
             ));
         }
     };
+    ws.factor.set_singular_ratio(saved_ratio);
     // The workspace now holds the assembly and factorization of `trial` (the corrector's
     // accepted state is the one it factorized last).
     let lambda = conv.lambda;

@@ -62,6 +62,9 @@ impl std::fmt::Display for CorrectorFailure {
 #[derive(Clone, Copy, Debug)]
 pub struct Converged {
     pub iterations: usize,
+    /// iterations until the residual first reached the tolerance or its float64 floor: the
+    /// rest only waited for the correction to settle, and steps adapt to these
+    pub iterations_to_floor: usize,
     pub residual: f64,
     pub lambda: f64,
     /// inertia of the tangent at the converged state
@@ -165,6 +168,7 @@ pub fn corrector(
     let mut dl = 0.0;
     let mut first_residual = f64::NAN;
     let mut prev_rel = f64::INFINITY;
+    let mut to_floor = None;
     let fn_ = if fref_norm > 0.0 { fref_norm } else { 1.0 };
     if !start.factorized {
         ws.assembled = false;
@@ -222,8 +226,11 @@ pub fn corrector(
         // residual still falling is iterated on, as in load control.
         let stagnated = it >= 2 && rel >= 0.5 * prev_rel;
         prev_rel = rel;
-        let at_floor =
-            stagnated && super::at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
+        let below_floor = super::at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
+        if to_floor.is_none() && it > 0 && (rel <= opts.tol || below_floor) {
+            to_floor = Some(it);
+        }
+        let at_floor = stagnated && below_floor;
         if it > 0
             && (rel <= opts.tol || at_floor)
             && corr <= opts.tol_disp
@@ -240,6 +247,7 @@ pub fn corrector(
             let predictor_ratio = if pp > 0.0 { (dd / pp).sqrt() } else { 1.0 };
             return Ok(Converged {
                 iterations: it,
+                iterations_to_floor: to_floor.unwrap_or(it),
                 residual: rel,
                 lambda,
                 inertia,
