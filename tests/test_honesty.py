@@ -7,8 +7,8 @@ of :mod:`honesty` (equilibrium to the tolerance it reports, negative-eigenvalue 
 numpy's, a connected path); every exception is a :class:`finray_rs.FinRayError`.
 
 The CI profile (tests/conftest.py) runs each property on its examples in well under 60 s.
-Generator regions that hit known core bugs (issue 14 items owned by the solver-core work)
-are kept out of the CI run with a comment naming the item; the checks are not weakened.
+The generator regions that used to hit core bugs (issue 14 items 1, 4, 10, 15) are back in
+the CI run, each with a comment naming the case that failed before.
 """
 
 from __future__ import annotations
@@ -60,13 +60,10 @@ def frames(draw):
         except fr.GeometryError:  # a rib that misses the back side: not a finger
             assume(False)
         node = f.node(draw(st.integers(1, f.n_crossbeams + 1)))
-        # known core bug: issue 14 item 4 (load control steps onto an unstable state off the
-        # path: FinRay(n_crossbeams=2, elems_per_segment=1), fy = -2 N at C1, increments=5 has
-        # 1 negative eigenvalue from lambda = 0.8 on, the 10-increment path none; and it
-        # passes limit points: fy = -0.9 N at the tip, increments=5 returns lambda = 0.95 and
-        # 1 with 1 negative eigenvalue past the limit point at 0.744 N): finger loads are
-        # kept to 3 x 0.15 N in the CI run.
-        return repr(f), f.model, 0.15, node
+        # Finger loads up to 3 x 1 N: past the limit points of the cases that used to step
+        # onto unstable states (issue 14 item 4: FinRay(n_crossbeams=2, elems_per_segment=1),
+        # fy = -2 N at C1, increments=1/2/5; fy = -0.9 N at the tip past its limit at 0.744 N).
+        return repr(f), f.model, 1.0, node
     L = draw(st.floats(0.1, 10.0))
     E = 10 ** draw(st.floats(6.0, 11.0))
     h = L * 10 ** draw(st.floats(-2.5, -1.0))  # slenderness L/h from 10 to ~300
@@ -90,17 +87,14 @@ def load_cases(draw, max_factor: float):
     loads = np.zeros((m.n_nodes, 3))
     size = float(m._core.size)
     fx, mz = (draw(st.floats(-max_factor, max_factor)) for _ in range(2))
-    # known core bug: issue 14 item 15 (a load tiny against EI/L² is accepted far from
-    # equilibrium: cantilever(1, L=1, E=1e6, A=0.01, I=8.333e-8), tip fy = 1e-6 EI/L²,
-    # increments=5, adaptive=False, tol=1e-6 reports residual 2.7e-4): the transverse load
-    # is kept >= 0.05 EI/L² in the CI run.
-    fy = draw(st.floats(0.05, max_factor)) * draw(st.sampled_from([-1.0, 1.0]))
+    # Tiny transverse loads too (issue 14 item 15: cantilever(1, L=1, E=1e6, A=0.01,
+    # I=8.333e-8), tip fy = 1e-6 EI/L² used to be accepted far from equilibrium).
+    fy = draw(st.one_of(st.floats(1e-9, 1e-2), st.floats(0.05, max_factor)))
+    fy *= draw(st.sampled_from([-1.0, 1.0]))
     loads[node] = (fx * P, fy * P, mz * P * size * draw(st.sampled_from([0.0, 0.2])))
-    # known core bug: issue 14 item 10 (the round-off rule accepts a residual far above tol:
-    # portal(1, 1, h=1, w=2, E=1e6, A=3.162e-3, I=2.635e-9, "pinned"), (P, P, 0) at node 1,
-    # P = EI/h², increments=5, adaptive=False, tol=1e-10: the last state reports 4.6e-8, 11x
-    # the round-off floor, where the states before reached 1e-11): tol=1e-10 is kept out.
-    tol = draw(st.sampled_from([1e-6, 1e-8]))
+    # tol = 1e-10 too (issue 14 item 10: portal(1, 1, h=1, w=2, E=1e6, A=3.162e-3,
+    # I=2.635e-9, "pinned"), (P, P, 0) at node 1 used to report 11x its round-off floor).
+    tol = draw(st.sampled_from([1e-6, 1e-8, 1e-10]))
     return name, m, loads, tol
 
 
@@ -130,16 +124,11 @@ _SETTINGS = dict(suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter
 
 @settings(**_SETTINGS)
 @given(
-    # known core bug: issue 14 item 4 (load control past a limit point / bifurcation returns
-    # a state on another branch): loads are kept to <= 3 EI/L², below the frames' critical
-    # loads, in the CI run; the fuzz target explores larger ones.
-    case=load_cases(max_factor=3.0),
-    # known core bug: issue 14 item 4: one or two large increments (increments=None, 1, 2)
-    # converge to an unstable state off the path, the jump test passing it, e.g.
-    # FinRay(n_crossbeams=2, elems_per_segment=1), fy = -2 N at C1, increments=1:
-    # u(C1) = +1.07e-4 m with 1 negative eigenvalue, the path's answer is -6.12e-3 m, stable.
-    # The CI run keeps increments >= 5; the fuzz target explores all.
-    increments=st.integers(5, 10),
+    # Loads up to 10 EI/L², past the frames' critical loads, and one or two increments
+    # (issue 14 item 4: load control past a limit point / bifurcation, or in one large
+    # increment, used to return a state on another branch).
+    case=load_cases(max_factor=10.0),
+    increments=st.integers(1, 10),
     adaptive=st.booleans(),
 )
 def test_load_control_returns_only_honest_states(case, increments, adaptive):
@@ -156,14 +145,12 @@ def test_load_control_returns_only_honest_states(case, increments, adaptive):
 
 @settings(**_SETTINGS, max_examples=min(settings().max_examples, 60))
 @given(
-    # known core bug: issue 14 item 1 (the step that reaches max_load_factor overshoots it
-    # when it also crosses a critical point: portal(1, 1, h=1, w=1, E=1e6, A=3.162e-2,
-    # I=2.635e-6, "pinned"), (P, -P, 0) at node 1, P = EI/h², max_load_factor=4,
-    # initial_load_step=0.05, tol=1e-6 stops at lambda = 4.4336 with stop_reason
-    # "max_load_factor"): the CI run keeps the path to <= 2 EI/L², below the frames'
-    # critical loads.
+    # Paths up to 6 EI/L², across the frames' critical loads (issue 14 item 1: the step
+    # that reached max_load_factor overshot it when it also crossed a critical point:
+    # portal(1, 1, h=1, w=1, E=1e6, A=3.162e-2, I=2.635e-6, "pinned"), (P, -P, 0) at node 1,
+    # max_load_factor=4, initial_load_step=0.05, tol=1e-6 stopped at lambda = 4.4336).
     case=load_cases(max_factor=1.0),
-    max_load_factor=st.floats(0.5, 2.0),
+    max_load_factor=st.floats(0.5, 6.0),
     initial_load_step=st.sampled_from([0.05, 0.1, 0.3]),
 )
 def test_arclength_returns_only_honest_states(case, max_load_factor, initial_load_step):

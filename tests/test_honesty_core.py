@@ -311,10 +311,13 @@ def test_the_bifurcation_of_a_nearly_inextensible_arch_is_located_to_1e_6_or_rai
         m, F = stiff_arch(r)
         try:
             sol = m.solve_arclength(F, initial_load_step=5.0, max_load_factor=1e4, max_critical_points=1)
-        except CriticalPointError as exc:
-            # states at their float64 floor (EA L0^2/EI ~ 2e9 and up) cannot locate it
+        except ConvergenceError as exc:
+            # States at their float64 floor (EA L0²/EI ~ 2e9 and up) cannot locate it: the
+            # trace ends with the path before it (measured: 1e10 a CriticalPointError naming
+            # the residual floor, 1e12 a step near the point whose pivots vanish to round-off).
             assert r >= 1e9, (r, str(exc))
-            assert "float64 round-off floor" in str(exc)
+            if isinstance(exc, CriticalPointError):
+                assert "float64 round-off floor" in str(exc)
             assert len(exc.solution.load_factors) > 1
             assert np.max(exc.solution.load_factors) < ref
             continue
