@@ -43,7 +43,8 @@ pub struct CriticalOptions {
     pub locate: bool,
     /// a mode with |φᵀF|/(‖φ‖‖F‖) below this is a bifurcation
     pub bifurcation_tol: f64,
-    /// location stops when the bracket's width in λ is below this, relative to max(|λ|, λ_peak)
+    /// location stops when the bracket's width in λ (relative to max(|λ|, λ_peak)) and the
+    /// eigenvalue (relative to the bracket ends') are both below this
     pub tol: f64,
     /// stop the path after this many critical points (None: never)
     pub max_critical: Option<usize>,
@@ -321,13 +322,15 @@ pub fn locate(
     let mut trial = br.start.state.to_vec();
     let mut y = vec![0.0; nf];
     let neg_a = br.negative_before;
-    // g > 0 on the start's side of the crossing: the crossing eigenvalue falls through zero
-    // when the count rises. The bracket ends take the sign from their pivot counts; the
-    // probes inside it from their Rayleigh quotient, whose sign stays reliable where a
-    // pivot's does not (a pivot near ε times its diagonal entry).
+    // g > 0 on the start's side of the crossing. Between a stable state and one negative
+    // eigenvalue (0 ↔ 1), the eigenpair closest to zero is the crossing one and the probes
+    // take the sign of its Rayleigh quotient, which stays reliable where a pivot's does not
+    // (a pivot near ε times its diagonal entry, stiff members). Otherwise (another negative
+    // eigenvalue may be the one closest to zero) the sign comes from the pivot count.
     let rising = br.end.negative > neg_a;
+    let first_crossing = neg_a.min(br.end.negative) == 0 && neg_a.max(br.end.negative) == 1;
     let signed = |p: &Probe| {
-        if p.t < 1.0 {
+        if first_crossing && p.t < 1.0 {
             if rising {
                 p.mu
             } else {
@@ -343,6 +346,7 @@ pub fn locate(
     let mut hi = br.end.clone();
     let mut g_hi = signed(&hi);
     let mut best = hi.clone();
+    let mu_scale = g_lo.abs().max(g_hi.abs()).max(f64::MIN_POSITIVE);
     let mut lo_lambda = br.start.lambda;
     let lam_ref = br
         .start
@@ -361,12 +365,13 @@ pub fn locate(
     let saved_ratio = ws.factor.set_singular_ratio(0.0);
     if opts.locate && g_lo.is_finite() && g_hi.is_finite() {
         for _ in 0..60 {
-            // Stop on the bracket's width in λ, not on |μ|: μ relative to the bracket ends'
-            // says little about λ (a slope dμ/dλ of 1e-3 of μ_bracket per unit λ is common).
+            // Stop when the eigenvalue is small relative to the bracket ends' *and* the
+            // bracket is narrow in λ: |μ| alone says little about λ at a bifurcation (a slope
+            // dμ/dλ of 1e-3 of μ_bracket per unit λ is common), the λ width alone nothing at
+            // a limit point (both ends may sit at the same load on either side of the top).
             let width = hi.t - lo_t;
-            if width <= 1e-12
-                || (hi.lambda - lo_lambda).abs() <= opts.tol * lam_ref
-                || best.mu == 0.0
+            let narrow = (hi.lambda - lo_lambda).abs() <= opts.tol * lam_ref;
+            if width <= 1e-12 || (narrow && best.mu.abs() <= opts.tol * mu_scale) || best.mu == 0.0
             {
                 break;
             }
