@@ -301,8 +301,8 @@ def numpy_critical_load(m, F, dlam=10.0):
 
 
 @pytest.mark.skip(reason="not yet run to completion inside the suite: its numpy reference "
-                  "(three 80-element paths) ran > 2 min on the loaded machine; run with --runxfail "
-                  "or remove the mark after timing it")
+                  "(three 80-element paths) ran > 2 min on the loaded machine; remove the mark "
+                  "after timing it")
 def test_the_bifurcation_of_a_nearly_inextensible_arch_is_located_to_1e_6_or_raises():
     # The located load factor used to be 1 % off at EA/EI >= 1e8 (a pivot below 1e-13 of its
     # diagonal, i.e. the critical point itself, ended the location; the eigenvalue came from
