@@ -300,9 +300,9 @@ def numpy_critical_load(m, F, dlam=10.0):
     return 0.5 * (a + b)
 
 
-@pytest.mark.skip(reason="not yet run to completion inside the suite: its numpy reference "
-                  "(three 80-element paths) ran > 2 min on the loaded machine; remove the mark "
-                  "after timing it")
+@pytest.mark.skip(reason="its numpy reference is broken: numpy_critical_load finds no sign change "
+                  "of the smallest eigenvalue below λ = 300 (fails in 2 s) although the solver "
+                  "locates the bifurcation near 69.67; fix the reference, then remove the mark")
 def test_the_bifurcation_of_a_nearly_inextensible_arch_is_located_to_1e_6_or_raises():
     # The located load factor used to be 1 % off at EA/EI >= 1e8 (a pivot below 1e-13 of its
     # diagonal, i.e. the critical point itself, ended the location; the eigenvalue came from
