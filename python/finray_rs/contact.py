@@ -388,12 +388,7 @@ class ContactSolution:
         """Friction per unit length along the skin at state ``k``: (s [m], q [N/m]) at each
         contact point, its tangential force (along the body's tangent) over its tributary
         length, as :meth:`pressure`."""
-        pts = self.points(k, body)
-        s = np.array([p.s for p in pts])
-        q = np.array([p.tangential_force for p in pts])
-        if len(pts) == 0:
-            return s, q
-        return s, q / self._tributary(pts)
+        return self._per_length(k, body, "tangential_force")
 
     def pressure(self, k: int, body: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Line pressure along the skin at state ``k``: (s [m], p [N/m]) at each contact point,
@@ -401,12 +396,16 @@ class ContactSolution:
         region; an isolated point: half the distance to the neighbouring surface nodes).
         Beam theory concentrates force at the edges of a contact region, so the pressure
         there grows as the mesh is refined; the force per region converges."""
+        return self._per_length(k, body, "force")
+
+    def _per_length(self, k: int, body: int, field: str) -> tuple[np.ndarray, np.ndarray]:
+        """(s, field / tributary length) of the contact points of state ``k``."""
         pts = self.points(k, body)
         s = np.array([p.s for p in pts])
-        f = np.array([p.force for p in pts])
+        v = np.array([getattr(p, field) for p in pts])
         if len(pts) == 0:
-            return s, f
-        return s, f / self._tributary(pts)
+            return s, v
+        return s, v / self._tributary(pts)
 
 
 def solve_contact(

@@ -1209,20 +1209,21 @@ fn smoothed_solve_symmetric(a: &DMatrix<f64>, rhs: &DVector<f64>) -> (DVector<f6
     )
 }
 
+/// 1 / max |v| of a row or column (1 if it is zero): its equilibration factor.
+fn inverse_max_abs<'a>(v: impl Iterator<Item = &'a f64>) -> f64 {
+    let m = v.fold(0.0f64, |x, v| x.max(v.abs()));
+    if m > 0.0 {
+        1.0 / m
+    } else {
+        1.0
+    }
+}
+
 /// Solve the unsymmetric system (friction) by the SVD of its row- and column-equilibrated
 /// form with the same smoothing.
 fn smoothed_solve_general(a: &DMatrix<f64>, rhs: &DVector<f64>) -> DVector<f64> {
     let n = a.nrows();
-    let rs: Vec<f64> = (0..n)
-        .map(|i| {
-            let m = a.row(i).iter().fold(0.0f64, |x, v| x.max(v.abs()));
-            if m > 0.0 {
-                1.0 / m
-            } else {
-                1.0
-            }
-        })
-        .collect();
+    let rs: Vec<f64> = (0..n).map(|i| inverse_max_abs(a.row(i).iter())).collect();
     let mut s = a.clone();
     for i in 0..n {
         for j in 0..n {
@@ -1230,14 +1231,7 @@ fn smoothed_solve_general(a: &DMatrix<f64>, rhs: &DVector<f64>) -> DVector<f64> 
         }
     }
     let cs: Vec<f64> = (0..n)
-        .map(|j| {
-            let m = s.column(j).iter().fold(0.0f64, |x, v| x.max(v.abs()));
-            if m > 0.0 {
-                1.0 / m
-            } else {
-                1.0
-            }
-        })
+        .map(|j| inverse_max_abs(s.column(j).iter()))
         .collect();
     for i in 0..n {
         for j in 0..n {
