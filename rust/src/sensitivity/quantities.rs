@@ -23,8 +23,24 @@ impl<'m> Adjoint<'m> {
     /// [`Error::Convergence`] (the state is at a critical point: its displacement has no
     /// derivative there).
     pub fn new(model: &'m Model, state: &[f64]) -> Result<Self> {
+        Self::with_singular_ratio(model, state, None)
+    }
+
+    /// [`Adjoint::new`] at a located bifurcation: only an exactly zero pivot counts as
+    /// singular. The state is at the critical point to the location's accuracy, so its
+    /// tangent has a pivot of the size of that error (below the default cut-off since the
+    /// location of stiff members' bifurcations is exact); solves whose right-hand sides are
+    /// orthogonal to the mode, projected afterwards, stay accurate.
+    pub fn at_bifurcation(model: &'m Model, state: &[f64]) -> Result<Self> {
+        Self::with_singular_ratio(model, state, Some(0.0))
+    }
+
+    fn with_singular_ratio(model: &'m Model, state: &[f64], ratio: Option<f64>) -> Result<Self> {
         model.check_state(state)?;
         let mut ws = Workspace::new(model);
+        if let Some(r) = ratio {
+            ws.factor.set_singular_ratio(r);
+        }
         ws.assemble(state);
         match ws.factorize() {
             Ok(_) => Ok(Self {
@@ -240,7 +256,7 @@ pub fn critical_load_gradient(
             })
         }
         CriticalKind::Bifurcation => {
-            let mut adj = Adjoint::new(model, state)?;
+            let mut adj = Adjoint::at_bifurcation(model, state)?;
             let project = |v: &mut Vec<f64>| {
                 let c = free_dot(model, &phi, v);
                 v.iter_mut().zip(&phi).for_each(|(a, p)| *a -= c * p);
