@@ -710,14 +710,7 @@ impl<'m> ContactProblem<'m> {
             let m = rows.len();
             let unsym = rows.iter().any(|r| r.w_slip != 0.0);
             // Y = K⁻¹ W_u (one solve per row), Z = K⁻¹ K_uq (one per body unknown)
-            let row_c = |row: &Row| -> &Scalar {
-                let c = &cands[row.cand];
-                if row.slip_row {
-                    c.slip.as_ref().expect("stick row without slip")
-                } else {
-                    &c.gap
-                }
-            };
+            let row_c = |row: &Row| row.scalar(&cands);
             let w_vec = |row: &Row, n: usize| -> Vec<f64> {
                 // the force column over (u free dofs, q): ∇g + μσ∇s or the row itself
                 let c = &cands[row.cand];
@@ -991,14 +984,7 @@ impl<'m> ContactProblem<'m> {
             return k_negative;
         }
         let nf = self.model.n_free();
-        let row_c = |row: &Row| -> &Scalar {
-            let c = &cands[row.cand];
-            if row.slip_row {
-                c.slip.as_ref().expect("stick row without slip")
-            } else {
-                &c.gap
-            }
-        };
+        let row_c = |row: &Row| row.scalar(cands);
         let sym = if unsym {
             // rebuild the Schur complement with the constraint rows as the force columns
             let grads: Vec<Vec<f64>> = rows
@@ -1152,6 +1138,18 @@ struct Row {
     cand: usize,
     slip_row: bool,
     w_slip: f64,
+}
+
+impl Row {
+    /// The constrained scalar of the row: the candidate's gap, or its slip.
+    fn scalar<'a>(&self, cands: &'a [Candidate]) -> &'a Scalar {
+        let c = &cands[self.cand];
+        if self.slip_row {
+            c.slip.as_ref().expect("stick row without slip")
+        } else {
+            &c.gap
+        }
+    }
 }
 
 /// A congruence scaling that equilibrates the diagonal of a symmetric matrix (its inertia is

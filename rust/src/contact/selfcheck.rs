@@ -52,6 +52,30 @@ pub fn segment_distance(p: [f64; 2], q: [f64; 2], r: [f64; 2], s: [f64; 2]) -> f
 
 /// The self-contact checker of one model: thickness per element [m] and the optional base
 /// plane y = `base` below which no free node may go.
+/// The element pairs (a < b) that may touch each other: no shared node, and not near each
+/// other in the undeformed model (closer than the sum of their half thicknesses `half` plus
+/// half their lengths: neighbours at a junction overlap by construction).
+pub fn candidate_pairs(model: &Model, half: &[f64]) -> Vec<(usize, usize)> {
+    let els = model.elements();
+    let x = model.nodes();
+    let mut pairs = Vec::new();
+    for a in 0..els.len() {
+        let [a0, a1] = els[a].nodes;
+        for b in a + 1..els.len() {
+            let [b0, b1] = els[b].nodes;
+            if a0 == b0 || a0 == b1 || a1 == b0 || a1 == b1 {
+                continue;
+            }
+            let d = segment_distance(x[a0], x[a1], x[b0], x[b1]);
+            let near = half[a] + half[b] + 0.5 * (els[a].geometry.l0 + els[b].geometry.l0);
+            if d >= near {
+                pairs.push((a, b));
+            }
+        }
+    }
+    pairs
+}
+
 pub struct SelfContactCheck {
     /// element pairs to check (a < b)
     pairs: Vec<(usize, usize)>,
@@ -61,24 +85,8 @@ pub struct SelfContactCheck {
 
 impl SelfContactCheck {
     pub fn new(model: &Model, thickness: &[f64], base: Option<f64>) -> Self {
-        let els = model.elements();
         let half: Vec<f64> = thickness.iter().map(|h| 0.5 * h).collect();
-        let x = model.nodes();
-        let mut pairs = Vec::new();
-        for a in 0..els.len() {
-            let [a0, a1] = els[a].nodes;
-            for b in a + 1..els.len() {
-                let [b0, b1] = els[b].nodes;
-                if a0 == b0 || a0 == b1 || a1 == b0 || a1 == b1 {
-                    continue;
-                }
-                let d = segment_distance(x[a0], x[a1], x[b0], x[b1]);
-                let near = half[a] + half[b] + 0.5 * (els[a].geometry.l0 + els[b].geometry.l0);
-                if d >= near {
-                    pairs.push((a, b));
-                }
-            }
-        }
+        let pairs = candidate_pairs(model, &half);
         Self { pairs, half, base }
     }
 

@@ -19,7 +19,7 @@
 use super::actions::residual_design_derivative;
 use super::quantities::{free_dot, tight_newton, Adjoint};
 use super::DesignField;
-use crate::contact::selfcheck::segment_distance;
+use crate::contact::selfcheck::candidate_pairs;
 use crate::control::{newton_fixed_load, Workspace};
 use crate::error::{Error, Result};
 use crate::model::Model;
@@ -79,27 +79,12 @@ fn point_segment(x: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [[f64; 2]; 3]) 
 }
 
 impl GapFunction {
-    /// Pairs as [`crate::contact::selfcheck::SelfContactCheck::new`] selects them: no shared
+    /// Pairs as [`crate::contact::selfcheck::candidate_pairs`] selects them: no shared
     /// node, and not near each other in the undeformed model (within the sum of the half
     /// thicknesses plus half their lengths).
     pub fn new(model: &Model, thickness: &[f64], base: Option<f64>) -> Self {
-        let els = model.elements();
         let half: Vec<f64> = thickness.iter().map(|h| 0.5 * h).collect();
-        let x = model.nodes();
-        let mut pairs = Vec::new();
-        for a in 0..els.len() {
-            let [a0, a1] = els[a].nodes;
-            for b in a + 1..els.len() {
-                let [b0, b1] = els[b].nodes;
-                if a0 == b0 || a0 == b1 || a1 == b0 || a1 == b1 {
-                    continue;
-                }
-                let d = segment_distance(x[a0], x[a1], x[b0], x[b1]);
-                if d >= half[a] + half[b] + 0.5 * (els[a].geometry.l0 + els[b].geometry.l0) {
-                    pairs.push((a, b));
-                }
-            }
-        }
+        let pairs = candidate_pairs(model, &half);
         Self { pairs, half, base }
     }
 
