@@ -13,7 +13,8 @@ from finray_rs.grasp import Gripper, grasp, hold_force
 
 def test_grasp_report_matches_the_api(tmp_path, capsys):
     out = tmp_path / "g"
-    code = main(["grasp", "--travel", "12", "--steps", "12", "--elems", "4", "--no-plot", "--out", str(out)])
+    code = main(["grasp", "--travel", "12", "--steps", "12", "--elems", "4", "--weight", "0.1", "--no-plot",
+                 "--out", str(out)])
     assert code == 0
     text = (out / "grasp.md").read_text()
     assert "hold force [N]" in text and "| slip |" in text
@@ -25,13 +26,14 @@ def test_grasp_report_matches_the_api(tmp_path, capsys):
     assert len(rows) == len(closed)
     assert float(rows[-1]["squeeze_N"]) == pytest.approx(closed.squeeze[-1], rel=1e-5)
     assert float(rows[-1]["object_y_mm"]) == pytest.approx(1e3 * closed.pose[-1, 1], rel=1e-5)
-    h = hold_force(closed, max_force=10.0)
+    h = hold_force(closed, max_force=10.0, preload=(0.0, 0.1))
     assert f"| 12 | {h.force:.5f} |" in text
 
 
 @pytest.mark.parametrize("argv, message", [
     (["grasp", "--at", "7", "--no-plot"], "junctions C1..C4"),
     (["grasp", "--mu", "-0.1", "--no-plot"], "--mu must be >= 0"),
+    (["grasp", "--weight", "-1", "--no-plot"], "--weight must be >= 0"),
 ])
 def test_grasp_bad_options_are_named(tmp_path, capsys, argv, message):
     assert main(argv + ["--out", str(tmp_path / "x")]) == 1

@@ -12,7 +12,8 @@ import pytest
 import finray_rs as fr
 from finray_rs.contact import Circle, solve_contact
 from finray_rs.errors import ModelError
-from finray_rs.grasp import Gripper, grasp, hold_force
+from finray_rs.errors import ContactError
+from finray_rs.grasp import Gripper, grasp, hold_force, required_friction
 
 Y_C2 = 0.0288  # height of C2 of the default finger [m]
 
@@ -20,6 +21,11 @@ Y_C2 = 0.0288  # height of C2 of the default finger [m]
 @pytest.fixture(scope="module")
 def gripper():
     return Gripper(fr.FinRay(elems_per_segment=4), opening=0.025)
+
+
+@pytest.fixture(scope="module")
+def hold(closed):
+    return hold_force(closed, max_force=2.0)
 
 
 @pytest.fixture(scope="module")
@@ -102,8 +108,8 @@ def test_a_grasp_continued_from_its_midpoint_equals_one_run(gripper, closed):
     assert abs(rest.poses[-1, 0, 1] - closed.pose[k, 1]) <= 1e-9
 
 
-def test_hold_force_is_where_every_contact_slides(closed):
-    h = hold_force(closed, max_force=2.0)
+def test_hold_force_is_where_every_contact_slides(closed, hold):
+    h = hold
     assert h.limit == "slip"
     last = h.solution.points(len(h.solution) - 1)
     mu = closed.obj.friction
@@ -182,3 +188,35 @@ def test_grasp_study_ranks_the_designs_as_their_stiffness_does():
         assert 0 < c.drawn_in < 0.005
     table = grasp_study_table(cases)
     assert table.count("| ok |") == 4
+
+
+@pytest.mark.parametrize("weight", [0.2, -0.2])
+def test_a_weight_on_the_object_shifts_the_hold_force_by_itself(closed, hold, weight):
+    # The grasp slips when the net pull on the object reaches the hold force, so a constant load
+    # W toward the fingertips (+y) leaves F − W to pull, and one away from them needs F + W. Not
+    # exact: the partial slip before the limit has another history (measured ≈ 0.3 %).
+    h = hold_force(closed, max_force=2.0, preload=(0.0, weight))
+    assert h.limit == "slip"
+    assert h.force == pytest.approx(hold.force - weight, rel=0.01)
+    # the object balances weight + pull at every state of the pull path
+    assert np.allclose(h.solution.wrenches[:, 0, 1], -(h.solution.travel + weight), atol=1e-8)
+
+
+def test_a_weight_the_grasp_cannot_carry_holds_nothing(closed, hold):
+    h = hold_force(closed, max_force=2.0, preload=(0.0, 1.5 * hold.force))
+    assert (h.force, h.limit) == (0.0, "slip")
+    with pytest.raises(ModelError, match="preload"):
+        hold_force(closed, preload=(0.0, np.nan))
+
+
+def test_required_friction_brackets_the_friction_of_a_measured_hold(gripper, closed, hold):
+    # the hold force measured at μ = 0.5 needs μ = 0.5 to be held: the bisection (each trial a
+    # whole grasp at its own μ) must find it to its bracket plus the hold's own step error
+    # (dF/dμ ≈ 1.3 N here, so the hold's ± 6e-4 N is ± 5e-4 in μ)
+    r = required_friction(gripper, closed.obj, travel=0.020, pull=hold.force, atol=4e-3)
+    assert r.bracket[0] <= r.mu <= r.bracket[1] and r.error <= 2e-3
+    assert r.mu == pytest.approx(0.5, abs=r.error + 2e-3)
+    assert all(held for mu, held in r.trials if mu >= r.bracket[1])
+    assert not any(held for mu, held in r.trials if mu <= r.bracket[0])
+    with pytest.raises(ContactError, match="not held even"):
+        required_friction(gripper, closed.obj, travel=0.020, pull=50.0, mu_max=0.6, atol=0.1)

@@ -22,6 +22,7 @@ examples:
   finray grasp --radius 20 --at 3 --mu 0.3 --hold-at 10,20
   finray grasp --no-plot --out grasp_report
   finray grasp --animate                    also grasp.gif (the closing)
+  finray grasp --weight 0.2 --friction-for 1   hold beyond a 0.2 N weight; mu needed for 1 N
   finray grasp --study --only crossbeams    the paper's design study on the grasp
 """
 
@@ -51,6 +52,13 @@ def add_grasp(sub) -> None:
                    help="travels [mm] at which to measure the hold force (default: the final travel)")
     p.add_argument("--max-pull", type=positive_float, default=10.0, metavar="N",
                    help="largest pull tried by the hold-force search [N] (default 10)")
+    p.add_argument("--weight", type=finite_float, default=0.0, metavar="N",
+                   help="a constant load on the object toward the fingertips [N] (its weight with the gripper "
+                        "pointing down), on during the hold-force search: the hold force is the pull beyond it "
+                        "(default 0)")
+    p.add_argument("--friction-for", type=positive_float, default=None, metavar="N",
+                   help="also find the friction coefficient needed to hold this pull [N] at the final travel "
+                        "(bisection on mu, each trial a whole grasp; with --weight as well)")
     p.add_argument("--crossbeams", "-k", type=bounded_int(1, MAX_CROSSBEAMS), default=4, metavar="K",
                    help="crossbeams of both fingers (default 4)")
     p.add_argument("--elems", type=bounded_int(2, MAX_ELEMS), default=8, metavar="N",
@@ -88,6 +96,9 @@ def grasp_command(args: Namespace) -> int:
         return error(hint)
     if args.mu < 0:
         return error(f"--mu must be >= 0, got {args.mu:g}")
+    if args.weight < 0:
+        return error(f"--weight must be >= 0 (it acts toward the fingertips), got {args.weight:g}")
+    preload = (0.0, args.weight, 0.0)
     r = 1e-3 * args.radius
     try:
         finger = FinRay(n_crossbeams=args.crossbeams, elems_per_segment=args.elems)
@@ -112,7 +123,7 @@ def grasp_command(args: Namespace) -> int:
             else:
                 c = grasp(gripper, cyl, travel=1e-3 * tr, steps=max(1, round(args.steps * tr / args.travel)))
             t0 = time.perf_counter()
-            h = hold_force(c, max_force=args.max_pull)
+            h = hold_force(c, max_force=args.max_pull, preload=preload)
             holds.append((tr, h, time.perf_counter() - t0))
         except FinRayError as e:
             holds.append((tr, e, 0.0))
@@ -126,7 +137,7 @@ def grasp_command(args: Namespace) -> int:
         mesh_err["squeeze"] = abs(closed.squeeze[-1] - coarse.squeeze[-1]) / 3
         final = [h for tr, h, _ in holds if abs(tr - args.travel) < 1e-9 and not isinstance(h, Exception)]
         if final:
-            mesh_err["hold"] = abs(final[0].force - hold_force(coarse, max_force=args.max_pull).force) / 3
+            mesh_err["hold"] = abs(final[0].force - hold_force(coarse, max_force=args.max_pull, preload=preload).force) / 3
             # the closing path: the same grasp in twice as many steps (friction is history-
             # dependent, and contact points that migrate along the skin while they stick make
             # the closing state depend on the steps)
@@ -134,10 +145,11 @@ def grasp_command(args: Namespace) -> int:
             spread = 0.0
             for n in sorted({(3 * args.steps) // 2, 2 * args.steps}):
                 other = grasp(gripper, cyl, travel=1e-3 * args.travel, steps=n)
-                spread = max(spread, abs(final[0].force - hold_force(other, max_force=args.max_pull).force))
+                spread = max(spread, abs(final[0].force - hold_force(other, max_force=args.max_pull, preload=preload).force))
             mesh_err["path"] = spread
     except FinRayError:
         pass
+    needed = _needed_friction(args, gripper, cyl, opening, preload) if args.friction_for is not None else None
     if sys.stderr.isatty():
         print(file=sys.stderr)
     os.makedirs(args.out, exist_ok=True)
@@ -168,7 +180,8 @@ def grasp_command(args: Namespace) -> int:
                      f"{1e3 * closed.pose[k, 1]:.3f} | {1e3 * closed.contact_length[k, 0]:.2f} | {closed.sliding[k]} |")
     lines += ["", f"Squeeze at {args.travel:g} mm: {closed.squeeze[-1]:.4f} ± {mesh_err['squeeze']:.1e} N "
               f"(mesh error estimate: Richardson from {args.elems // 2} and {args.elems} elements per segment)."]
-    lines += ["", "## Hold force (pull along +y, jaws held)", "",
+    weight = f", the object loaded by {args.weight:g} N toward the fingertips" if args.weight else ""
+    lines += ["", f"## Hold force (pull along +y, jaws held{weight})", "",
               "| travel [mm] | hold force [N] | ± (search resolution) [N] | limit | time [s] |", "|---|---|---|---|---|"]
     for tr, h, dt in holds:
         if isinstance(h, Exception):
@@ -181,6 +194,8 @@ def grasp_command(args: Namespace) -> int:
               f"segment); of the closing path: ± {mesh_err['path']:.1e} N (the largest change with "
               f"{(3 * args.steps) // 2} or {2 * args.steps} closing steps instead of {args.steps}: friction keeps the history of the contact points, which "
               "migrate along the skin while they stick).", ""]
+    if needed is not None:
+        lines += [f"## Friction needed to hold {args.friction_for:g} N at {args.travel:g} mm", "", needed, ""]
     with open(os.path.join(args.out, "grasp.md"), "w") as fh:
         fh.write("\n".join(lines))
     print("\n".join(lines))
@@ -188,6 +203,30 @@ def grasp_command(args: Namespace) -> int:
         _figures(args, gripper, closed, holds)
     print(f"report written to {args.out}/")
     return 0
+
+
+def _needed_friction(args: Namespace, gripper, cyl, opening: float, preload) -> str:
+    """The report line of ``--friction-for``: μ ± its bisection bracket and its mesh error
+    (the same search on half as many elements per segment, Richardson for second order)."""
+    from . import FinRay
+    from .errors import FinRayError
+    from .grasp import Gripper, required_friction
+
+    _progress(f"friction needed for {args.friction_for:g} N")
+    kw = dict(travel=1e-3 * args.travel, pull=args.friction_for, steps=args.steps, preload=preload)
+    try:
+        fine = required_friction(gripper, cyl, **kw)
+    except FinRayError as e:
+        return f"Not found: {type(e).__name__}: {e}"
+    try:
+        coarse_f = FinRay(n_crossbeams=args.crossbeams, elems_per_segment=args.elems // 2)
+        coarse = required_friction(Gripper(coarse_f, opening=opening), cyl, **kw)
+        mesh = f"{abs(fine.mu - coarse.mu) / 3:.1e}"
+    except FinRayError as e:
+        mesh = f"? ({type(e).__name__} on {args.elems // 2} elements per segment)"
+    return (f"μ = {fine.mu:.4f} ± {fine.error:.1e} (bisection bracket {fine.bracket[0]:.4f}..{fine.bracket[1]:.4f}, "
+            f"{len(fine.trials)} grasps; each trial closes with that μ and pulls in 20 steps), mesh error ± {mesh} "
+            f"(Richardson from {args.elems // 2} and {args.elems} elements per segment).")
 
 
 def _study_command(args: Namespace) -> int:

@@ -40,7 +40,7 @@ from .contact import ContactSolution, Surface, _Body, contact_surface, solve_con
 from .errors import ConvergenceError, ModelError
 from .model import Model
 
-__all__ = ["Gripper", "GraspSolution", "HoldForce", "grasp", "hold_force"]
+__all__ = ["Gripper", "GraspSolution", "HoldForce", "RequiredFriction", "grasp", "hold_force", "required_friction"]
 
 
 def _finger_model(finger) -> Model:
@@ -238,31 +238,86 @@ class HoldForce:
         return f"HoldForce({self.force:.6g} ± {self.error:.2g} N, limit={self.limit!r})"
 
 
-def _pull(closed: GraspSolution, pulled: _Body, max_force: float, steps: int, rtol: float, options: dict):
-    """One pull path from the last closing state: (last pull with equilibrium, first
+def _pull(closed: GraspSolution, start: ContactSolution, pulled: _Body, max_force: float, steps: int,
+          rtol: float, options: dict):
+    """One pull path from the last state of ``start``: (last pull with equilibrium, first
     without, path, limit)."""
     step = max_force / steps
     try:
         path = solve_contact(closed.gripper.model, [pulled], surface=closed.gripper.surface, travel=max_force,
-                             steps=steps, start=closed.solution, min_step=rtol, **options)
+                             steps=steps, start=start, min_step=rtol, **options)
     except ConvergenceError as e:
         path = e.solution
         if path is None or len(path) == 0:
             raise
-        last = path.points(len(path) - 1)
-        mu = closed.obj.friction
-        if not all(abs(p.tangential_force) >= mu * p.force * (1 - 1e-3) - 1e-12 for p in last):
+        if not _all_sliding(path.points(len(path) - 1), closed.obj.friction):
             raise
         lo = float(path.travel[-1])
         return lo, lo + rtol * step, path, "slip"
     return max_force, np.inf, path, "max_force"
 
 
+def _all_sliding(points, mu: float) -> bool:
+    """Every contact point at the friction limit |λt| = μλn (to 1e-3 of it)."""
+    return all(abs(p.tangential_force) >= mu * p.force * (1 - 1e-3) - 1e-12 for p in points)
+
+
+def _preloaded(closed: GraspSolution, preload: np.ndarray, steps: int, options: dict):
+    """The last closed state with the constant object load ``preload`` (fx, fy, mz) ramped on
+    in ``steps`` steps, jaws held: (the loaded path, or None when the grasp slips under it)."""
+    x, y, a = (float(v) for v in closed.solution.poses[-1, 0])
+    ramp = closed.obj.moved(x=x, y=y, angle=a, load=closed.obj.load, load_rate=tuple(preload))
+    try:
+        return solve_contact(closed.gripper.model, [ramp], surface=closed.gripper.surface, travel=1.0,
+                             steps=steps, start=closed.solution, **options)
+    except ConvergenceError as e:
+        path = e.solution
+        if path is None or len(path) == 0 or not _all_sliding(path.points(len(path) - 1), closed.obj.friction):
+            raise
+        return None
+
+
+def _pull_start(closed: GraspSolution, d: np.ndarray, pre: np.ndarray, preload_steps: int, options: dict):
+    """(the state a pull starts from, the object with the pull as its load rate), or None when
+    the grasp already slips under the preload."""
+    start = closed.solution
+    if np.any(pre):
+        loaded = _preloaded(closed, pre, preload_steps, dict(options))
+        if loaded is None:
+            return None
+        start = loaded
+    x, y, a = (float(v) for v in start.poses[-1, 0])
+    obj = closed.obj
+    return start, obj.moved(x=x, y=y, angle=a, load=tuple(np.asarray(obj.load) + pre), load_rate=(d[0], d[1], 0.0))
+
+
+def _wrench3(v, name: str) -> np.ndarray:
+    w = np.asarray(v, dtype=float).ravel()
+    if w.shape == (2,):
+        w = np.append(w, 0.0)
+    if w.shape != (3,) or not np.all(np.isfinite(w)):
+        raise ModelError(f"{name} must be a finite (fx, fy) or (fx, fy, mz), got {v!r}")
+    return w
+
+
+def _unit(direction) -> np.ndarray:
+    d = np.asarray(direction, dtype=float).ravel()
+    if d.shape != (2,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
+        raise ModelError(f"direction must be a finite nonzero (dx, dy), got {direction!r}")
+    return d / np.linalg.norm(d)
+
+
 def hold_force(closed: GraspSolution, *, direction: Sequence[float] = (0.0, 1.0), max_force: float = 10.0,
-               steps: int = 40, rel_step: float = 0.01, rtol: float = 1e-3, **options: Any) -> HoldForce:
+               steps: int = 40, rel_step: float = 0.01, rtol: float = 1e-3,
+               preload: Sequence[float] = (0.0, 0.0, 0.0), preload_steps: int = 10, **options: Any) -> HoldForce:
     """Hold the jaws at the last state of ``closed`` and pull the object along
     ``direction`` (unit vector, default +y: out of the grasp toward the fingertips) with a
     growing force until no equilibrium exists.
+
+    ``preload`` (fx, fy[, mz]) [N, N·m] is a constant load on the object besides the pull (its
+    weight, say ``(0, -m g)`` for fingertips pointing up): it is ramped on first, in
+    ``preload_steps`` steps with the jaws held, and the pull then starts from that state. A grasp
+    that slips under the preload alone holds nothing: hold force 0, ``limit="slip"``.
 
     A coarse pass (``steps`` equal steps up to ``max_force`` [N], cut in halves where no
     equilibrium is found) brackets the hold force F; two fine passes from the same closed
@@ -271,38 +326,113 @@ def hold_force(closed: GraspSolution, *, direction: Sequence[float] = (0.0, 1.0)
     step. ``options`` go to :func:`finray_rs.contact.solve_contact`.
 
     Raises:
-        ModelError: the object is not free, or ``direction``/``max_force`` are invalid.
+        ModelError: the object is not free, or ``direction``/``max_force``/``preload`` are invalid.
         ConvergenceError: a pull path stopped while some contact point still sticks (not a
             slip of the whole grasp): its ``solution`` holds the path.
     """
     obj = closed.obj
     if not obj.free:
         raise ModelError("hold_force needs a free object (free=True)")
-    d = np.asarray(direction, dtype=float).ravel()
-    if d.shape != (2,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) == 0:
-        raise ModelError(f"direction must be a finite nonzero (dx, dy), got {direction!r}")
-    d = d / np.linalg.norm(d)
+    d = _unit(direction)
     max_force = float(max_force)
     if not (np.isfinite(max_force) and max_force > 0):
         raise ModelError(f"max_force must be finite and > 0, got {max_force}")
     if not (0 < rel_step <= 0.25):
         raise ModelError(f"rel_step must be in (0, 0.25], got {rel_step}")
+    pre = _wrench3(preload, "preload")
     if len(closed.solution) == 0:
         raise ModelError("the grasp has no converged state to pull from")
-    x, y, a = (float(v) for v in closed.solution.poses[-1, 0])
-    pulled = obj.moved(x=x, y=y, angle=a, load=obj.load, load_rate=(d[0], d[1], 0.0))
     options.setdefault("max_jump", np.inf)
     options.setdefault("skin_tol", closed.gripper.skin_tol)
-    lo, hi, path, limit = _pull(closed, pulled, max_force, steps, rtol, options)
+    loaded = _pull_start(closed, d, pre, preload_steps, options)
+    if loaded is None:
+        return HoldForce(0.0, (0.0, 0.0), 0.0, "slip", d, closed.solution)
+    start, pulled = loaded
+    lo, hi, path, limit = _pull(closed, start, pulled, max_force, steps, rtol, options)
     if limit == "max_force" or lo == 0.0:
         return HoldForce(lo, (lo, hi), 0.5 * (hi - lo), limit, d, path)
     top = 1.2 * hi
     n_fine = int(np.ceil(1.2 / rel_step))
-    lo_f, hi_f, path_f, limit_f = _pull(closed, pulled, top, n_fine, rtol, options)
-    lo_h, _, _, limit_h = _pull(closed, pulled, top, max(1, n_fine // 2), rtol, options)
+    lo_f, hi_f, path_f, limit_f = _pull(closed, start, pulled, top, n_fine, rtol, options)
+    lo_h, _, _, limit_h = _pull(closed, start, pulled, top, max(1, n_fine // 2), rtol, options)
     if "max_force" in (limit_f, limit_h):
         raise ConvergenceError(
             f"the hold force search is inconsistent: a coarse pass slipped at {lo:.6g} N but a fine pass "
             f"held {top:.6g} N")
     error = max(0.5 * (hi_f - lo_f), abs(lo_f - lo_h))
     return HoldForce(lo_f, (lo_f, hi_f), error, limit_f, d, path_f)
+
+
+@dataclass
+class RequiredFriction:
+    """The smallest friction coefficient that holds a given pull: ``mu`` (the midpoint of
+    ``bracket``), ``bracket`` (μ that slipped, μ that held), ``error`` (half the bracket);
+    ``pull`` [N] and ``direction`` as asked; ``trials`` the (μ, held) pairs tried, in order."""
+
+    mu: float
+    bracket: tuple[float, float]
+    error: float
+    pull: float
+    direction: np.ndarray
+    trials: list
+
+    def __repr__(self) -> str:
+        return f"RequiredFriction(μ = {self.mu:.4g} ± {self.error:.1g} for {self.pull:.6g} N)"
+
+
+def required_friction(gripper: Gripper, obj: _Body, *, travel: float, pull: float, steps: int = 20,
+                      direction: Sequence[float] = (0.0, 1.0), preload: Sequence[float] = (0.0, 0.0, 0.0),
+                      pull_steps: int = 20, mu_max: float = 2.0, atol: float = 1e-3,
+                      **options: Any) -> RequiredFriction:
+    """The friction coefficient needed to hold ``pull`` [N] along ``direction`` after closing
+    ``gripper`` by ``travel`` [m] (``steps`` steps) on the free object ``obj``, with the object
+    also carrying ``preload`` (see :func:`hold_force`).
+
+    μ enters the closing and the pull, so each trial μ is a whole grasp: close with that μ,
+    ramp on the preload, then pull to ``pull`` in ``pull_steps`` steps; it *holds* when every
+    step has an equilibrium. Bisection on μ in [0, ``mu_max``] to ``atol``: it assumes that a
+    grasp that holds at μ holds at every larger μ (Coulomb's cone only grows), which the trials
+    check (a held μ below a slipped one raises ``ConvergenceError``). About
+    log2(``mu_max``/``atol``) grasps: ~11 at the defaults.
+
+    Raises:
+        ModelError: bad ``pull``/``mu_max``/``atol``/``direction``, or ``obj`` not free.
+        ContactError: the pull is not held even at ``mu_max``.
+        ConvergenceError: a trial stopped for another reason than slip (``.solution`` its path),
+            or the trials contradict the monotonicity above.
+    """
+    from .errors import ContactError
+
+    pull = float(pull)
+    if not (np.isfinite(pull) and pull > 0):
+        raise ModelError(f"pull must be finite and > 0, got {pull}")
+    if not (np.isfinite(mu_max) and mu_max > 0) or not (np.isfinite(atol) and 0 < atol < mu_max):
+        raise ModelError(f"need 0 < atol < mu_max, got atol={atol}, mu_max={mu_max}")
+    if not obj.free:
+        raise ModelError("required_friction needs a free object (free=True)")
+    d = _unit(direction)
+    pre = _wrench3(preload, "preload")
+    options.setdefault("max_jump", np.inf)
+    trials: list[tuple[float, bool]] = []
+
+    def holds(mu: float) -> bool:
+        closed = grasp(gripper, obj.moved(friction=mu), travel=travel, steps=steps, **options)
+        pulling = dict(options, skin_tol=options.get("skin_tol", gripper.skin_tol))
+        loaded = _pull_start(closed, d, pre, pull_steps, pulling)
+        ok = loaded is not None and _pull(closed, loaded[0], loaded[1], pull, pull_steps, 1e-5, pulling)[3] == "max_force"
+        if any(m < mu and held for m, held in trials if not ok) or any(m > mu and not held for m, held in trials if ok):
+            raise ConvergenceError(f"the grasp held at a smaller μ than one it slipped at ({trials + [(mu, ok)]}): "
+                                   "the hold is not monotone in μ here; no required friction is defined")
+        trials.append((mu, ok))
+        return ok
+
+    if not holds(mu_max):
+        raise ContactError(f"a pull of {pull:.6g} N is not held even at μ = {mu_max:g} (raise mu_max?)")
+    lo, hi = 0.0, float(mu_max)
+    while hi - lo > atol:
+        mid = 0.5 * (lo + hi)
+        if holds(mid):
+            hi = mid
+        else:
+            lo = mid
+    return RequiredFriction(0.5 * (lo + hi), (lo, hi), 0.5 * (hi - lo), pull, d, trials)
