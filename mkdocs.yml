@@ -10,6 +10,7 @@ nav:
   - Design: design.md
   - Contact: contact.md
   - Grasping: grasp.md
+  - Calibration: calibration.md
   - Accuracy: accuracy.md
   - Design optimization: optimization.md
   - Export and CAD: export.md
