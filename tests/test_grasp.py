@@ -167,6 +167,16 @@ def test_bad_grasp_input_is_named():
                       start=np.zeros((3, 3)))
 
 
+def test_fingers_that_close_on_each_other_are_named():
+    from finray_rs.selfcontact import SelfContactError
+
+    g = Gripper(fr.FinRay(elems_per_segment=2), opening=0.025)
+    with pytest.raises(SelfContactError, match="fingers close on each other") as e:
+        grasp(g, Circle(0.002, y=Y_C2, friction=0.5, free=True), travel=0.030, steps=10)
+    # the path stops before the contact sides' skins meet: 25 mm less their two half-thicknesses
+    assert e.value.solution.travel[-1] <= 0.024 + 1e-9
+
+
 def test_an_object_out_of_reach_gives_zero_squeeze():
     g = Gripper(fr.FinRay(elems_per_segment=2), opening=0.060)
     out = grasp(g, Circle(0.005, y=Y_C2, friction=0.5, free=True), travel=0.010, steps=5)

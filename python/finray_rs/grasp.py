@@ -39,6 +39,7 @@ import numpy as np
 from .contact import ContactSolution, Surface, _Body, contact_surface, solve_contact
 from .errors import ConvergenceError, ModelError
 from .model import Model
+from .selfcontact import SelfContactError
 
 __all__ = ["Gripper", "GraspSolution", "HoldForce", "RequiredFriction", "grasp", "hold_force", "required_friction"]
 
@@ -211,9 +212,30 @@ def grasp(gripper: Gripper, obj: _Body, *, travel: float, steps: int = 20, **opt
     if not isinstance(gripper, Gripper):
         raise ModelError(f"grasp needs a Gripper, got {type(gripper).__name__}")
     options.setdefault("skin_tol", gripper.skin_tol)
-    sol = solve_contact(gripper.model, [obj], surface=gripper.surface, travel=travel, steps=steps,
-                        base_motion=gripper.base_motion(), **options)
+    try:
+        sol = solve_contact(gripper.model, [obj], surface=gripper.surface, travel=travel, steps=steps,
+                            base_motion=gripper.base_motion(), **options)
+    except SelfContactError as e:
+        raise _name_the_fingers(gripper, e) from e
     return _metrics(gripper, obj, sol)
+
+
+def _name_the_fingers(gripper: Gripper, e: SelfContactError) -> SelfContactError:
+    """The solver's self-contact message names two elements of the gripper's one model: say
+    when they are on different fingers (the fingers close on each other: the object is
+    smaller than the gap the travel leaves)."""
+    import re
+
+    m = re.search(r"elements (\d+) and (\d+)", str(e))
+    if m is None:
+        return e
+    a, b = (int(v) for v in m.groups())
+    fa, fb = gripper.finger_of(np.array([a, b]))
+    if fa == fb:
+        return e
+    msg = (f"{e} — element {a} is on the right finger and element {b} on the left one: the fingers close on "
+           "each other (less travel, or a larger object)")
+    return SelfContactError(msg, e.contact, e.solution)
 
 
 @dataclass

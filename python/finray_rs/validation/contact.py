@@ -242,3 +242,44 @@ if __name__ == "__main__":  # pragma: no cover - the reference run
 
     make_reference(sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__),
                                                                      "contact_reference.json"))
+
+
+def beam_press(finger, radius: float, junction: int, travels=PRESS_TRAVELS, step: float = 1e-3, **options) -> list:
+    """The beam model's press of the same scene (:func:`finray_rs.contact.solve_contact`):
+    per travel (push force [N], contact regions as arc-length intervals [m])."""
+    from ..contact import Circle, solve_contact
+
+    y = float(finger.nodes[finger.node(junction), 1])
+    h = float(np.sqrt(12.0 * finger.model.description()["I"][0] / finger.model.description()["A"][0]))
+    body = Circle(radius, x=-h / 2 - radius, y=y, motion=(1.0, 0.0))
+    top = max(travels)
+    sol = solve_contact(finger, [body], travel=top, steps=max(1, math.ceil(top / step - 1e-9)), **options)
+    out = []
+    for t in travels:
+        k = int(np.argmin(np.abs(sol.travel - t)))
+        if abs(sol.travel[k] - t) > 1e-9 * top:
+            raise RuntimeError(f"travel {t} is not a state of the path")
+        out.append((-float(sol.wrenches[k, 0, 0]), sol.regions(k)))
+    return out
+
+
+def compare(reference: dict, finger_factory, *, travels=PRESS_TRAVELS) -> list[dict]:
+    """Rows of the beam model (``finger_factory()`` → a finger) against the stored continuum
+    ``reference`` (:func:`make_reference`): per scene and travel the push force of the finest
+    continuum mesh, its mesh error estimate (the change from the coarser mesh), the beam
+    model's force and relative error, and the contact region's ends of both."""
+    rows = []
+    for name, by_size in reference["scenes"].items():
+        sizes = sorted(by_size, key=float)
+        fine = by_size[sizes[0]]
+        coarse = by_size[sizes[1]] if len(sizes) > 1 else None
+        beam = beam_press(finger_factory(), fine["radius"], fine["junction"], travels=travels)
+        for j, t in enumerate(travels):
+            c = fine["results"][j]
+            err = abs(c["push"] - coarse["results"][j]["push"]) if coarse else float("nan")
+            f, regions = beam[j]
+            ends = (min(a for a, _ in regions), max(b for _, b in regions)) if regions else None
+            rows.append({"scene": name, "travel": t, "continuum": c["push"], "continuum_error": err,
+                         "beam": f, "rel_error": f / c["push"] - 1, "region_continuum": c["region"],
+                         "region_beam": ends, "sizes": sizes})
+    return rows
