@@ -54,3 +54,38 @@ def test_grasp_study_command_writes_its_tables(tmp_path):
     rows = list(csv.DictReader(open(out / "grasp_study.csv")))
     assert len(rows) == 8 and {r["design"] for r in rows} == {"rigid", "simple"}
     assert main(["grasp", "--study", "--only", "nonsense", "--out", str(out)]) == 1
+
+
+def test_a_grasp_scene_file_drives_the_command(tmp_path):
+    from finray_rs.errors import SceneError
+    from finray_rs.scene import parse_scene
+
+    text = """
+title = "small grasp"
+[finger]
+elems_per_segment = 4
+n_crossbeams = 3
+[grasp]
+radius = 0.008
+at_node = 1
+friction = 0.4
+travel = 0.006
+steps = 6
+opening = 0.020
+"""
+    scene_file = tmp_path / "g.toml"
+    scene_file.write_text(text)
+    out = tmp_path / "out"
+    assert main(["grasp", "--scene", str(scene_file), "--no-plot", "--out", str(out)]) == 0
+    rows = list(csv.DictReader(open(out / "grasp.csv")))
+    finger = fr.FinRay(n_crossbeams=3, elems_per_segment=4)
+    y = float(finger.nodes[finger.node(1), 1])
+    closed = grasp(Gripper(finger, opening=0.020), Circle(0.008, y=y, friction=0.4, free=True), travel=0.006, steps=6)
+    assert float(rows[-1]["squeeze_N"]) == pytest.approx(closed.squeeze[-1], rel=1e-5)
+    assert "μ = 0.4" in (out / "grasp.md").read_text()
+    # bad [grasp] fields are named; a grasp-only scene is not a `finray solve` scene
+    with pytest.raises(SceneError, match=r"grasp\.friction: must be >= 0"):
+        parse_scene({"grasp": {"friction": -0.1}})
+    with pytest.raises(SceneError, match=r"grasp\.radius_mm: unknown field"):
+        parse_scene({"grasp": {"radius_mm": 10}})
+    assert main(["solve", str(scene_file), "--out", str(tmp_path / "s")]) == 1

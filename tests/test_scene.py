@@ -150,7 +150,7 @@ def test_every_example_says_what_it_does_and_parses():
         assert text.startswith("# "), f"{path.name}: no leading comment saying what it does"
         scene = load_scene(path)
         assert scene.title and scene.title != path.stem, path.name
-        assert scene.cases or scene.objects, path.name
+        assert scene.cases or scene.objects or scene.grasp, path.name
 
 
 def test_the_combined_example_solves_as_its_comment_says(capsys):

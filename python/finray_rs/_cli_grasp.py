@@ -24,6 +24,7 @@ examples:
   finray grasp --animate                    also grasp.gif (the closing)
   finray grasp --weight 0.2 --friction-for 1   hold beyond a 0.2 N weight; mu needed for 1 N
   finray grasp --study --only crossbeams    the paper's design study on the grasp
+  finray grasp --scene examples/grasp_cylinder.toml   finger and grasp from a scene file
 """
 
 
@@ -59,6 +60,10 @@ def add_grasp(sub) -> None:
     p.add_argument("--friction-for", type=positive_float, default=None, metavar="N",
                    help="also find the friction coefficient needed to hold this pull [N] at the final travel "
                         "(bisection on mu, each trial a whole grasp; with --weight as well)")
+    p.add_argument("--scene", default=None, metavar="FILE",
+                   help="take the finger ([finger]) and the grasp ([grasp]: radius, at_node, friction, travel, "
+                        "steps, opening, hold_at, max_pull, weight, friction_for; SI units) from a scene file "
+                        "instead of the options above")
     p.add_argument("--crossbeams", "-k", type=bounded_int(1, MAX_CROSSBEAMS), default=4, metavar="K",
                    help="crossbeams of both fingers (default 4)")
     p.add_argument("--elems", type=bounded_int(2, MAX_ELEMS), default=8, metavar="N",
@@ -91,6 +96,12 @@ def grasp_command(args: Namespace) -> int:
 
     if args.study:
         return _study_command(args)
+    finger_kw: dict = {"n_crossbeams": args.crossbeams}
+    if args.scene is not None:
+        try:
+            finger_kw = _from_scene(args)
+        except FinRayError as e:
+            return error(str(e))
     hint = _plot_check(args.no_plot or False)
     if hint and not args.no_plot:
         return error(hint)
@@ -101,9 +112,9 @@ def grasp_command(args: Namespace) -> int:
     preload = (0.0, args.weight, 0.0)
     r = 1e-3 * args.radius
     try:
-        finger = FinRay(n_crossbeams=args.crossbeams, elems_per_segment=args.elems)
-        if args.at > args.crossbeams:
-            return error(f"--at {args.at}: the finger has junctions C1..C{args.crossbeams}")
+        finger = FinRay(**finger_kw, elems_per_segment=args.elems)
+        if args.at > finger.n_crossbeams:
+            return error(f"--at {args.at}: the finger has junctions C1..C{finger.n_crossbeams}")
         y = float(finger.nodes[finger.node(args.at), 1])
         opening = 1e-3 * args.opening if args.opening is not None else 2 * r + 0.004
         gripper = Gripper(finger, opening=opening)
@@ -132,7 +143,7 @@ def grasp_command(args: Namespace) -> int:
     _progress("mesh error estimate")
     mesh_err = {"squeeze": math.nan, "hold": math.nan, "path": math.nan}
     try:
-        coarse_f = FinRay(n_crossbeams=args.crossbeams, elems_per_segment=args.elems // 2)
+        coarse_f = FinRay(**finger_kw, elems_per_segment=args.elems // 2)
         coarse = grasp(Gripper(coarse_f, opening=opening), cyl, travel=1e-3 * args.travel, steps=args.steps)
         mesh_err["squeeze"] = abs(closed.squeeze[-1] - coarse.squeeze[-1]) / 3
         final = [h for tr, h, _ in holds if abs(tr - args.travel) < 1e-9 and not isinstance(h, Exception)]
@@ -149,7 +160,8 @@ def grasp_command(args: Namespace) -> int:
             mesh_err["path"] = spread
     except FinRayError:
         pass
-    needed = _needed_friction(args, gripper, cyl, opening, preload) if args.friction_for is not None else None
+    needed = (_needed_friction(args, finger_kw, gripper, cyl, opening, preload) if args.friction_for is not None
+              else None)
     if sys.stderr.isatty():
         print(file=sys.stderr)
     os.makedirs(args.out, exist_ok=True)
@@ -166,7 +178,7 @@ def grasp_command(args: Namespace) -> int:
     lines = [
         f"# Grasp of a cylinder (R = {args.radius:g} mm, μ = {args.mu:g}) by two mirrored Fin-Ray fingers",
         "",
-        f"k = {args.crossbeams}, {args.elems} elements per segment; the cylinder free, centred at the height of "
+        f"k = {finger.n_crossbeams}, {args.elems} elements per segment; the cylinder free, centred at the height of "
         f"C{args.at} ({1e3 * y:.2f} mm); contact sides {1e3 * opening:g} mm apart at zero travel; each jaw closes "
         f"by half the travel. Closing: {len(closed)} states in {t_close:.2f} s. Scene and conventions: "
         "docs/grasp.md of finray_rs.",
@@ -205,7 +217,32 @@ def grasp_command(args: Namespace) -> int:
     return 0
 
 
-def _needed_friction(args: Namespace, gripper, cyl, opening: float, preload) -> str:
+def _from_scene(args: Namespace) -> dict:
+    """Set the grasp options of ``args`` from the scene file ``args.scene`` (its [grasp] and
+    [finger] tables, SI → the command's mm); returns the finger's keyword arguments."""
+    from .errors import SceneError
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)
+    if scene.grasp is None:
+        raise SceneError(f"{args.scene}: no [grasp] table (see `finray grasp --help` and docs/grasp.md)")
+    if len(scene.fingers) != 1:
+        raise SceneError(f"{args.scene}: a grasp takes one [finger] (mirrored), got {len(scene.fingers)}")
+    spec, g = scene.fingers[0], scene.grasp
+    if spec.model == "joint":
+        raise SceneError(f"{args.scene}: finger.model = \"joint\": the grasp runs on the paper model (contact on "
+                         "the joint model does not converge yet, docs/contact.md)")
+    args.radius, args.at, args.mu = 1e3 * g.radius, g.at_node, g.friction
+    args.travel, args.steps, args.max_pull, args.weight = 1e3 * g.travel, g.steps, g.max_pull, g.weight
+    args.opening = None if g.opening is None else 1e3 * g.opening
+    args.hold_at = None if g.hold_at is None else [1e3 * t for t in g.hold_at]
+    args.friction_for = g.friction_for
+    if spec.elems_per_segment is not None:
+        args.elems = max(2, spec.elems_per_segment)
+    return dict(spec.params)
+
+
+def _needed_friction(args: Namespace, finger_kw: dict, gripper, cyl, opening: float, preload) -> str:
     """The report line of ``--friction-for``: μ ± its bisection bracket and its mesh error
     (the same search on half as many elements per segment, Richardson for second order)."""
     from . import FinRay
@@ -219,7 +256,7 @@ def _needed_friction(args: Namespace, gripper, cyl, opening: float, preload) -> 
     except FinRayError as e:
         return f"Not found: {type(e).__name__}: {e}"
     try:
-        coarse_f = FinRay(n_crossbeams=args.crossbeams, elems_per_segment=args.elems // 2)
+        coarse_f = FinRay(**finger_kw, elems_per_segment=args.elems // 2)
         coarse = required_friction(Gripper(coarse_f, opening=opening), cyl, **kw)
         mesh = f"{abs(fine.mu - coarse.mu) / 3:.1e}"
     except FinRayError as e:

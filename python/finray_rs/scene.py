@@ -49,8 +49,20 @@ Format (SI units; angles in degrees, keys ending in ``_deg``)::
     travel = 0.025              # [m], in `steps` equal steps (default 5)
     steps = 5
 
+    [grasp]                     # a two-finger grasp of a free cylinder, for `finray grasp --scene`
+    radius = 0.010              # [m] (default 0.010); the gripper: the finger and its mirror image
+    at_node = 2                 # centred at the height of C_i (default 2)
+    friction = 0.5              # Coulomb's μ (default 0.5)
+    travel = 0.020              # closing travel of the jaws together [m] (default 0.020)
+    steps = 20                  # closing steps (default 20)
+    opening = 0.024             # contact sides apart at zero travel [m] (default 2 radius + 0.004)
+    hold_at = [0.010, 0.020]    # travels [m] of the hold-force search (default: the final one)
+    max_pull = 10.0             # largest pull tried [N] (default 10)
+    weight = 0.0                # load on the object toward the fingertips [N] (default 0)
+    friction_for = 1.0          # also the μ needed to hold this pull [N] (optional)
+
 Required: at least one case, i.e. a ``[[loads]]`` or ``[[cases]]`` table (or ``[[objects]]``
-with ``[contact] travel``); each load's ``node``. Everything else has the default shown.
+with ``[contact] travel``, or a ``[grasp]`` table); each load's ``node``. Everything else has the default shown.
 The cases solved are the ``[[loads]]`` entries (one load each) followed by the ``[[cases]]``
 combinations, each kind in file order; loads of a combination at the same node add up.
 
@@ -73,7 +85,7 @@ from ._validate import MAX_COUNT
 from .errors import SceneError
 from .finray import FinRay
 
-__all__ = ["SceneError", "Scene", "FingerSpec", "LoadCase", "LoadCombination", "load_scene", "parse_scene",
+__all__ = ["SceneError", "Scene", "FingerSpec", "GraspSpec", "LoadCase", "LoadCombination", "load_scene", "parse_scene",
            "solve_scene", "DEFAULT_ELEMS_PER_SEGMENT"]
 
 #: Elements per segment of a finger that gives neither ``elems_per_segment`` nor an
@@ -87,7 +99,10 @@ _FINGER_KEYS = {
 }
 _MEMBER_KEYS = {"contact", "back", "ribs"}
 _SOLVER_KEYS = {"increments", "adaptive", "tol", "tol_disp", "max_iter", "min_step", "max_jump"}
-_TOP_KEYS = {"title", "finger", "fingers", "loads", "cases", "solver", "output", "accuracy", "objects", "contact"}
+_TOP_KEYS = {"title", "finger", "fingers", "loads", "cases", "solver", "output", "accuracy", "objects", "contact",
+             "grasp"}
+_GRASP_KEYS = {"radius", "at_node", "friction", "travel", "steps", "opening", "hold_at", "max_pull", "weight",
+               "friction_for"}
 _OBJECT_KEYS = {
     "shape", "radius", "a", "b", "width", "height", "fillet", "vertices", "x", "y", "at_node",
     "angle_deg", "motion", "friction",
@@ -181,6 +196,45 @@ class ObjectSpec:
 
 
 @dataclass(frozen=True)
+class GraspSpec:
+    """The ``[grasp]`` table: a mirrored gripper of the scene's finger on a free cylinder
+    (SI units; see the module's format and ``finray grasp``)."""
+
+    radius: float = 0.010
+    at_node: int = 2
+    friction: float = 0.5
+    travel: float = 0.020
+    steps: int = 20
+    opening: float | None = None
+    hold_at: tuple[float, ...] | None = None
+    max_pull: float = 10.0
+    weight: float = 0.0
+    friction_for: float | None = None
+
+
+def _grasp(table: Any, where: str) -> GraspSpec:
+    t = _check_keys(table, _GRASP_KEYS, where)
+    kw: dict = {}
+    for key in ("radius", "travel", "opening", "max_pull", "friction_for"):
+        if key in t:
+            kw[key] = _number(t[key], f"{where}.{key}", positive=True)
+    for key in ("friction", "weight"):
+        if key in t:
+            kw[key] = _number(t[key], f"{where}.{key}")
+            if kw[key] < 0:
+                _fail(f"{where}.{key}", f"must be >= 0, got {kw[key]:g}")
+    if "at_node" in t:
+        kw["at_node"] = _integer(t["at_node"], f"{where}.at_node", minimum=1)
+    if "steps" in t:
+        kw["steps"] = _integer(t["steps"], f"{where}.steps", minimum=1, maximum=10_000)
+    if "hold_at" in t:
+        if not isinstance(t["hold_at"], list) or not t["hold_at"]:
+            _fail(f"{where}.hold_at", "expected a non-empty array of travels [m]")
+        kw["hold_at"] = tuple(_number(v, f"{where}.hold_at[{k}]", positive=True) for k, v in enumerate(t["hold_at"]))
+    return GraspSpec(**kw)
+
+
+@dataclass(frozen=True)
 class Scene:
     """A validated scene: its fingers and the load ``cases`` solved on each (in order), the
     solver options, the reported junctions, the accuracy target and the contact objects."""
@@ -194,6 +248,7 @@ class Scene:
     objects: list[ObjectSpec] = field(default_factory=list)
     travel: float = 0.0
     steps: int = 5
+    grasp: GraspSpec | None = None
 
 
 def _fail(where: str, msg: str) -> NoReturn:
@@ -366,8 +421,9 @@ def parse_scene(data: dict, source: str = "scene") -> Scene:
     if not isinstance(cases_raw, list):
         _fail(f"{source}.cases", f"expected an array of [[cases]] tables, got {type(cases_raw).__name__}")
     cases += [_combination(t, f"{source}.cases[{k}]") for k, t in enumerate(cases_raw)]
-    if not cases and not objects:
-        _fail(f"{source}.loads", "expected at least one [[loads]] or [[cases]] table (or [[objects]])")
+    grasp = _grasp(data["grasp"], f"{source}.grasp") if "grasp" in data else None
+    if not cases and not objects and grasp is None:
+        _fail(f"{source}.loads", "expected at least one [[loads]] or [[cases]] table (or [[objects]], or [grasp])")
     solver = dict(_check_keys(data.get("solver", {}), _SOLVER_KEYS, f"{source}.solver"))
     if "increments" in solver:
         solver["increments"] = _integer(solver["increments"], f"{source}.solver.increments", minimum=1)
@@ -396,7 +452,7 @@ def parse_scene(data: dict, source: str = "scene") -> Scene:
     if not isinstance(title, str):
         _fail(f"{source}.title", f"expected a string, got {title!r}")
     return Scene(title=title, fingers=fingers, cases=cases, solver=solver, output_nodes=nodes, accuracy=accuracy,
-                 objects=objects, travel=travel, steps=steps)
+                 objects=objects, travel=travel, steps=steps, grasp=grasp)
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -520,6 +576,8 @@ def solve_scene(scene: Scene, model: str | None = None) -> list[dict]:
     and factorizations, the full final ``state`` (n, 3) (u [m], w [m], theta [rad]) and the
     ``reactions`` (n, 3) [N, N m].
     """
+    if scene.grasp is not None and not scene.cases and not scene.objects:
+        raise SceneError(f"{scene.title}: a [grasp] scene has no load cases to solve: run `finray grasp --scene FILE`")
     results = []
     for spec in scene.fingers:
         k = spec.params.get("n_crossbeams", 4)
