@@ -53,6 +53,13 @@ def test_grasp_study_command_writes_its_tables(tmp_path):
                  "--out", str(out)]) == 0
     rows = list(csv.DictReader(open(out / "grasp_study.csv")))
     assert len(rows) == 8 and {r["design"] for r in rows} == {"rigid", "simple"}
+    # the printed mesh error is the Richardson estimate from the same grasp on half the mesh
+    row = next(r for r in rows if r["design"] == "rigid" and r["radius_mm"] == "10" and r["height_mm"] == "28.8")
+    f4, f2 = (grasp(Gripper(fr.FinRay(elems_per_segment=e), opening=0.024),
+                    Circle(0.010, y=0.0288, friction=0.5, free=True), travel=0.010, steps=10).squeeze[-1]
+              for e in (4, 2))
+    assert float(row["squeeze_N"]) == pytest.approx(f4, rel=1e-5)
+    assert float(row["squeeze_mesh_error_N"]) == pytest.approx(abs(f4 - f2) / 3, rel=1e-2)
     assert main(["grasp", "--study", "--only", "nonsense", "--out", str(out)]) == 1
 
 

@@ -291,13 +291,15 @@ def _study_command(args: Namespace) -> int:
         fh.write(text)
     with open(os.path.join(args.out, "grasp_study.csv"), "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["study", "design", "radius_mm", "height_mm", "squeeze_N", "hold_N", "hold_error_N",
-                    "contact_length_mm", "wrap_deg", "peak_pressure_N_per_mm", "drawn_in_mm", "status"])
+        w.writerow(["study", "design", "radius_mm", "height_mm", "squeeze_N", "squeeze_mesh_error_N", "hold_N",
+                    "hold_error_N", "hold_mesh_error_N", "contact_length_mm", "wrap_deg", "peak_pressure_N_per_mm",
+                    "drawn_in_mm", "drawn_in_mesh_error_mm", "status"])
         for c in cases:
             w.writerow([c.study, c.label, f"{1e3 * c.radius:g}", f"{1e3 * c.height:g}", f"{c.squeeze:.6g}",
-                        f"{c.hold:.6g}", f"{c.hold_error:.3g}", f"{1e3 * c.contact_length:.6g}",
+                        f"{c.squeeze_mesh_error:.3g}", f"{c.hold:.6g}", f"{c.hold_error:.3g}",
+                        f"{c.hold_mesh_error:.3g}", f"{1e3 * c.contact_length:.6g}",
                         f"{math.degrees(c.wrap_angle):.6g}", f"{1e-3 * c.peak_pressure:.6g}",
-                        f"{1e3 * c.drawn_in:.6g}", c.status])
+                        f"{1e3 * c.drawn_in:.6g}", f"{1e3 * c.drawn_in_mesh_error:.3g}", c.status])
     print(text)
     print(f"report written to {args.out}/")
     return 0

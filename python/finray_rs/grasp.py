@@ -138,7 +138,8 @@ class GraspSolution:
     it grows at the edges of a contact region as the mesh is refined, see
     :meth:`ContactSolution.pressure`); ``stiffness`` (k,) d squeeze / d travel [N/m];
     ``sliding`` (k,) number of sliding contact points; ``solution`` the full
-    :class:`ContactSolution` (stick/slip, forces and gaps per point).
+    :class:`ContactSolution` (stick/slip, forces and gaps per point); ``skin_tol`` [m] the
+    skin-point placement used.
     """
 
     gripper: Gripper
@@ -154,6 +155,10 @@ class GraspSolution:
     peak_pressure: np.ndarray
     stiffness: np.ndarray
     sliding: np.ndarray
+    #: the overlap [m] to which skin points were placed (``solve_contact``'s ``skin_tol``):
+    #: the gripper's (``Gripper.skin_tol``) or, where the closing failed with it, 10× or 100×
+    #: that; the hold-force search continues with the same
+    skin_tol: float = float("nan")
 
     def __len__(self) -> int:
         return len(self.travel)
@@ -202,7 +207,10 @@ def _metrics(g: Gripper, obj: _Body, sol: ContactSolution) -> GraspSolution:
 def grasp(gripper: Gripper, obj: _Body, *, travel: float, steps: int = 20, **options: Any) -> GraspSolution:
     """Close ``gripper`` by ``travel`` [m] on ``obj`` (a free body, or one on a prescribed
     path), in ``steps`` equal steps; ``options`` go to :func:`finray_rs.contact.solve_contact`
-    (tolerances, ``max_jump``, ...).
+    (tolerances, ``max_jump``, ...). Skin points are placed to ``Gripper.skin_tol`` unless
+    ``skin_tol`` is given; a closing that fails to converge with it is run again with 10× and
+    then 100× that (``GraspSolution.skin_tol`` says which; the hold force then depends more
+    on the closing steps, docs/grasp.md).
 
     Raises the errors of :func:`~finray_rs.contact.solve_contact` (each with the converged
     path in ``.solution``): ``ContactError`` for an object that starts inside a finger, or a
@@ -211,13 +219,25 @@ def grasp(gripper: Gripper, obj: _Body, *, travel: float, steps: int = 20, **opt
     """
     if not isinstance(gripper, Gripper):
         raise ModelError(f"grasp needs a Gripper, got {type(gripper).__name__}")
-    options.setdefault("skin_tol", gripper.skin_tol)
-    try:
-        sol = solve_contact(gripper.model, [obj], surface=gripper.surface, travel=travel, steps=steps,
-                            base_motion=gripper.base_motion(), **options)
-    except SelfContactError as e:
-        raise _name_the_fingers(gripper, e) from e
-    return _metrics(gripper, obj, sol)
+    # the gripper's tight skin-point placement first; where the settle iteration cannot
+    # follow the points that tightly (a large object's contact sliding along the skin), 10×
+    # and 100× looser (the contact default), the one used kept in the result
+    tols = [options.pop("skin_tol")] if "skin_tol" in options else [gripper.skin_tol * f for f in (1, 10, 100)]
+    first: ConvergenceError | None = None
+    for tol in tols:
+        try:
+            sol = solve_contact(gripper.model, [obj], surface=gripper.surface, travel=travel, steps=steps,
+                                base_motion=gripper.base_motion(), skin_tol=tol, **options)
+        except SelfContactError as e:
+            raise _name_the_fingers(gripper, e) from e
+        except ConvergenceError as e:
+            first = first or e
+            continue
+        out = _metrics(gripper, obj, sol)
+        out.skin_tol = tol
+        return out
+    assert first is not None
+    raise first
 
 
 def _name_the_fingers(gripper: Gripper, e: SelfContactError) -> SelfContactError:
@@ -345,7 +365,9 @@ def hold_force(closed: GraspSolution, *, direction: Sequence[float] = (0.0, 1.0)
     equilibrium is found) brackets the hold force F; two fine passes from the same closed
     state then take steps of ``rel_step`` × F and twice that, up to 1.2 F: the fine one is the
     answer, their difference its step error. Each pass resolves its limit to ``rtol`` of its
-    step. ``options`` go to :func:`finray_rs.contact.solve_contact`.
+    step. ``options`` go to :func:`finray_rs.contact.solve_contact`; skin points are placed as
+    in the closing (``closed.skin_tol``), and a search whose pull path stops while a point
+    still sticks is run again with them 10× and 100× looser.
 
     Raises:
         ModelError: the object is not free, or ``direction``/``max_force``/``preload`` are invalid.
@@ -365,7 +387,23 @@ def hold_force(closed: GraspSolution, *, direction: Sequence[float] = (0.0, 1.0)
     if len(closed.solution) == 0:
         raise ModelError("the grasp has no converged state to pull from")
     options.setdefault("max_jump", np.inf)
-    options.setdefault("skin_tol", closed.gripper.skin_tol)
+    # the closing's skin-point placement, then 10× and 100× looser where a pull path stops
+    # while a point still sticks (the settle iteration failing to follow the points)
+    tols = [options.pop("skin_tol")] if "skin_tol" in options else [closed.skin_tol * f for f in (1, 10, 100)]
+    first: ConvergenceError | None = None
+    for tol in tols:
+        try:
+            return _hold_search(closed, d, pre, max_force, steps, rel_step, rtol, preload_steps,
+                                dict(options, skin_tol=tol))
+        except ConvergenceError as e:
+            first = first or e
+    assert first is not None
+    raise first
+
+
+def _hold_search(closed: GraspSolution, d: np.ndarray, pre: np.ndarray, max_force: float, steps: int,
+                 rel_step: float, rtol: float, preload_steps: int, options: dict) -> HoldForce:
+    """:func:`hold_force` at one skin-point placement."""
     loaded = _pull_start(closed, d, pre, preload_steps, options)
     if loaded is None:
         return HoldForce(0.0, (0.0, 0.0), 0.0, "slip", d, closed.solution)
@@ -439,7 +477,7 @@ def required_friction(gripper: Gripper, obj: _Body, *, travel: float, pull: floa
 
     def holds(mu: float) -> bool:
         closed = grasp(gripper, obj.moved(friction=mu), travel=travel, steps=steps, **options)
-        pulling = dict(options, skin_tol=options.get("skin_tol", gripper.skin_tol))
+        pulling = dict(options, skin_tol=options.get("skin_tol", closed.skin_tol))
         loaded = _pull_start(closed, d, pre, pull_steps, pulling)
         ok = loaded is not None and _pull(closed, loaded[0], loaded[1], pull, pull_steps, 1e-5, pulling)[3] == "max_force"
         if any(m < mu and held for m, held in trials if not ok) or any(m > mu and not held for m, held in trials if ok):

@@ -46,6 +46,11 @@ class GraspCase:
     peak_pressure: float = math.nan
     drawn_in: float = math.nan
     seconds: float = 0.0
+    #: mesh error estimates (Richardson from the same case on half the elements per segment,
+    #: |F_h − F_2h| / 3; NaN when the coarse case failed): squeeze, hold, drawn-in
+    squeeze_mesh_error: float = math.nan
+    hold_mesh_error: float = math.nan
+    drawn_in_mesh_error: float = math.nan
 
 
 def grasp_case(study: str, label: str, params: dict, radius: float, height: float, *, travel: float = 0.020,
@@ -58,12 +63,16 @@ def grasp_case(study: str, label: str, params: dict, radius: float, height: floa
 
     t0 = time.perf_counter()
     case = GraspCase(study, label, radius, height, "ok")
-    try:
-        g = Gripper(FinRay(elems_per_segment=elems_per_segment, **params), opening=2 * radius + 0.004)
+
+    def run(eps: int):
+        g = Gripper(FinRay(elems_per_segment=eps, **params), opening=2 * radius + 0.004)
         closed = grasp(g, Circle(radius, y=height, friction=mu, free=True), travel=travel, steps=steps)
-        h = hold_force(closed, max_force=max_pull, rel_step=0.02)
+        return closed, hold_force(closed, max_force=max_pull, rel_step=0.02)
+
+    try:
+        closed, h = run(elems_per_segment)
     except FinRayError as e:
-        case.status = f"{type(e).__name__}: {str(e)[:120]}"
+        case.status = f"{type(e).__name__}: {e}"
         case.seconds = time.perf_counter() - t0
         return case
     case.squeeze = float(closed.squeeze[-1])
@@ -72,23 +81,39 @@ def grasp_case(study: str, label: str, params: dict, radius: float, height: floa
     case.wrap_angle = float(closed.wrap_angle[-1, 0])
     case.peak_pressure = float(closed.peak_pressure[-1])
     case.drawn_in = float(height - closed.pose[-1, 1])
+    if elems_per_segment >= 2:
+        try:
+            coarse, hc = run(max(1, elems_per_segment // 2))
+            case.squeeze_mesh_error = abs(case.squeeze - float(coarse.squeeze[-1])) / 3
+            case.hold_mesh_error = abs(case.hold - hc.force) / 3
+            case.drawn_in_mesh_error = abs(case.drawn_in - float(height - coarse.pose[-1, 1])) / 3
+        except FinRayError:
+            pass
     case.seconds = time.perf_counter() - t0
     return case
 
 
 def grasp_study(only: str | None = None, *, radii: Sequence[float] = RADII, heights: Sequence[float] = HEIGHTS,
-                quiet: bool = False, **options) -> list[GraspCase]:
-    """Every design of the paper's studies (or of ``only``) on every cylinder and height."""
+                quiet: bool = False, workers: int | None = None, **options) -> list[GraspCase]:
+    """Every design of the paper's studies (or of ``only``) on every cylinder and height, in
+    ``workers`` threads (default: one per core; the contact solve releases the GIL). The
+    result is in the order of the cases, whatever the threads' order."""
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
     studies = paper_studies()
     if only is not None:
         studies = {only: studies[only]}
     items = [(s, lab, p, r, y) for s, designs in studies.items() for lab, p in designs for r in radii for y in heights]
     progress = Progress(len(items)) if not quiet else None
-    out = []
-    for i, (s, lab, p, r, y) in enumerate(items):
-        out.append(grasp_case(s, lab, p, r, y, **options))
-        if progress is not None:
-            progress(i + 1)
+    n = max(1, int(workers if workers is not None else (os.cpu_count() or 1)))
+    with ThreadPoolExecutor(max_workers=n) as pool:
+        futures = [pool.submit(grasp_case, s, lab, p, r, y, **options) for s, lab, p, r, y in items]
+        out = []
+        for i, f in enumerate(futures):
+            out.append(f.result())
+            if progress is not None:
+                progress(i + 1)
     return out
 
 
@@ -102,10 +127,24 @@ def grasp_study_table(cases: Sequence[GraspCase]) -> str:
     for c in cases:
         if c.status != "ok":
             lines.append(f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | — | — | — | — | — | — | "
-                         f"{c.status} |")
+                         f"{_short(c.status)} |")
             continue
         lines.append(
-            f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | {c.squeeze:.4f} | "
-            f"{c.hold:.4f} ± {c.hold_error:.0e} | {1e3 * c.contact_length:.2f} | {math.degrees(c.wrap_angle):.1f} | "
-            f"{1e-3 * c.peak_pressure:.3f} | {1e3 * c.drawn_in:.2f} | ok |")
+            f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | {c.squeeze:.4f} ± "
+            f"{_err(c.squeeze_mesh_error)} | {c.hold:.4f} ± {_err(max(c.hold_error, c.hold_mesh_error))} | "
+            f"{1e3 * c.contact_length:.2f} | {math.degrees(c.wrap_angle):.1f} | "
+            f"{1e-3 * c.peak_pressure:.3f} | {1e3 * c.drawn_in:.2f} ± {_err(1e3 * c.drawn_in_mesh_error)} | ok |")
+    lines += ["", "± : the mesh error (Richardson from half the elements per segment, |F_h − F_2h| / 3; for the hold "
+              "force the larger of it and the search/step error); ? where the coarse case failed. Contact length, "
+              "wrap and peak pressure are shown without an error: the contact is often a point (length and wrap 0), "
+              "and a line pressure's peak at a region's edge grows as the mesh is refined (docs/grasp.md)."]
     return "\n".join(lines)
+
+
+def _short(status: str, n: int = 160) -> str:
+    """A status for a table cell (the CSV keeps it whole)."""
+    return status if len(status) <= n else status[: n - 1] + "…"
+
+
+def _err(v: float) -> str:
+    return "?" if not math.isfinite(v) else f"{v:.0e}"
