@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass
 from typing import Sequence
 
+from .accuracy import FORCE_TARGET, Estimate, format_estimate
 from .study import Progress, paper_studies
 
 __all__ = ["GraspCase", "grasp_case", "grasp_study", "grasp_study_table", "HEIGHTS", "RADII"]
@@ -130,12 +131,13 @@ def grasp_study_table(cases: Sequence[GraspCase]) -> str:
                          f"{_short(c.status)} |")
             continue
         lines.append(
-            f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | {c.squeeze:.4f} ± "
-            f"{_err(c.squeeze_mesh_error)} | {c.hold:.4f} ± {_err(max(c.hold_error, c.hold_mesh_error))} | "
+            f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | {_force(c.squeeze, c.squeeze_mesh_error)} | "
+            f"{_force(c.hold, max(c.hold_error, c.hold_mesh_error) if math.isfinite(c.hold_mesh_error) else math.inf)} | "
             f"{1e3 * c.contact_length:.2f} | {math.degrees(c.wrap_angle):.1f} | "
             f"{1e-3 * c.peak_pressure:.3f} | {1e3 * c.drawn_in:.2f} ± {_err(1e3 * c.drawn_in_mesh_error)} | ok |")
     lines += ["", "± : the mesh error (Richardson from half the elements per segment, |F_h − F_2h| / 3; for the hold "
-              "force the larger of it and the search/step error); ? where the coarse case failed. Contact length, "
+              "force the larger of it and the search/step error); ? where the coarse case failed; ! where it is above "
+              f"the {100 * FORCE_TARGET:g} % target of a contact force (more elements per segment: `--elems`). Contact length, "
               "wrap and peak pressure are shown without an error: the contact is often a point (length and wrap 0), "
               "and a line pressure's peak at a region's edge grows as the mesh is refined (docs/grasp.md)."]
     return "\n".join(lines)
@@ -148,3 +150,9 @@ def _short(status: str, n: int = 160) -> str:
 
 def _err(v: float) -> str:
     return "?" if not math.isfinite(v) else f"{v:.0e}"
+
+
+def _force(value: float, error: float) -> str:
+    """``0.5924 ± 6e-04``, marked ``!`` above the contact-force target (docs/accuracy.md)."""
+    err = error if math.isfinite(error) else math.inf
+    return format_estimate(Estimate(value, err, FORCE_TARGET * abs(value)), decimals=4)
