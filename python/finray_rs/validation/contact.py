@@ -283,3 +283,24 @@ def compare(reference: dict, finger_factory, *, travels=PRESS_TRAVELS) -> list[d
                          "beam": f, "rel_error": f / c["push"] - 1, "region_continuum": c["region"],
                          "region_beam": ends, "sizes": sizes})
     return rows
+
+
+def compare_table(rows_by_model: dict) -> str:
+    """Markdown: per scene and travel the continuum's push force (± its mesh change) and each
+    model's force, relative error and contact-region ends [mm]."""
+    names = list(rows_by_model)
+    first = rows_by_model[names[0]]
+    head = "| scene | travel [mm] | continuum [N] | region [mm] | " + " | ".join(
+        f"{n} [N] | {n} error | {n} region [mm]" for n in names) + " |"
+    lines = [head, "|" + "---|" * (4 + 3 * len(names))]
+    for j, r in enumerate(first):
+        reg = r["region_continuum"]
+        cells = [r["scene"], f"{1e3 * r['travel']:g}", f"{r['continuum']:.4f} ± {r['continuum_error']:.1e}",
+                 "—" if reg is None else f"{1e3 * reg[0]:.2f}–{1e3 * reg[1]:.2f}"]
+        for n in names:
+            m = rows_by_model[n][j]
+            rb = m["region_beam"]
+            cells += [f"{m['beam']:.4f}", f"{100 * m['rel_error']:+.2f} %",
+                      "—" if rb is None else f"{1e3 * rb[0]:.2f}–{1e3 * rb[1]:.2f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
