@@ -210,3 +210,52 @@ def test_time_to_accuracy_reaches_a_tighter_target_on_a_finer_mesh():
     s1, n1, met1 = time_to_accuracy({"n_crossbeams": 2}, "paper", "displacement", 1e-2)
     s2, n2, met2 = time_to_accuracy({"n_crossbeams": 2}, "paper", "displacement", 1e-5)
     assert met1 and met2 and n1 == 16 and n2 > n1 and s1 > 0
+
+
+def test_solve_with_objects_prints_every_contact_force_within_its_target(tmp_path, capsys):
+    """A cylinder pressed 2.5 mm into the default finger at C2: each printed contact force
+    (|F|, Fx, Fy) carries its Richardson error, within 0.5 % of |F|, on the mesh chosen for
+    it (finray_rs.contact_accuracy)."""
+    from finray_rs.cli import main
+
+    scene = tmp_path / "press.toml"
+    scene.write_text('title = "press"\n[finger]\nelems_per_segment = 4\n[[objects]]\nshape = "circle"\n'
+                     'radius = 0.010\nat_node = 2\n[contact]\ntravel = 0.0025\nsteps = 1\n')
+    assert main(["solve", str(scene)]) == 0
+    out = capsys.readouterr().out
+    assert "target 0.5 % of |F|" in out and "! = above it" not in out
+    rows = [ln for ln in out.splitlines() if ln.strip().startswith("travel")]
+    assert len(rows) == 2
+    nums = list(_numbers(rows[-1]))
+    assert len(nums) == 3, rows[-1]
+    (_, mag, e_mag, _), *_ = nums
+    assert mag > 0.1
+    for line, v, e, flagged in nums:
+        assert not flagged and e <= 5e-3 * mag + 5e-5, line
+    # the reported |F| against a finer mesh than the one chosen (32 elements per segment): within its target
+    from finray_rs.scene import _solve_contact, load_scene
+
+    sc = load_scene(str(scene))
+    ref = _solve_contact(build_finger("paper", sc.fingers[0].params, elems_per_segment=32), sc)["force_N"][-1][0]
+    assert abs(mag - math.hypot(*ref)) <= 5e-3 * mag
+
+
+def test_the_tradeoff_figure_draws_the_front_at_its_reevaluated_values_with_errors():
+    pytest.importorskip("matplotlib")
+    from types import SimpleNamespace
+
+    from finray_rs.figures import tradeoff_figure
+
+    screened = [{"valid": True, "compliance": 0.01 * (1 + j), "allowable": 2.0 - 0.3 * j} for j in range(4)]
+    res = SimpleNamespace(evaluated=screened, front=screened[:2], best=screened[1])
+    refined = [{"compliance": 0.0101, "compliance_error": 1e-6, "allowable": 1.98, "allowable_error": 0.004},
+               {"compliance": 0.0202, "compliance_error": 2e-6, "allowable": 1.69, "allowable_error": 0.003}]
+    fig = tradeoff_figure(res, 1.5, 2, fine={"front": refined, "best": refined[1]}, screen_elems=8)
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any("screening mesh (8 el./seg.; error not estimated" in t for t in labels), labels
+    assert any("re-evaluated (± estimated mesh error" in t for t in labels), labels
+    # the error bars are the refined errors: one vertical bar per front design, ± allowable_error
+    bars = [c for c in ax.collections if c.__class__.__name__ == "LineCollection"]
+    segs = [s for c in bars for s in c.get_segments() if abs(s[0][0] - s[1][0]) < 1e-12]
+    assert sorted(round(abs(s[1][1] - s[0][1]) / 2, 6) for s in segs) == [0.003, 0.004]

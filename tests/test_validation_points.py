@@ -58,3 +58,21 @@ def test_continuum_collapse_brackets_the_beam_limit_load_on_a_coarse_mesh():
     assert all(lam > 0 for lam in c["lambda_min"])  # every accepted state positive definite
     beam = fr.JointFinRay(elems_per_segment=32).max_allowable_force(4).force
     assert abs(beam / c["lower"] - 1) < 0.03  # item 4's target, even on this coarse mesh
+
+
+def test_loaded_at_c1_the_joint_models_tip_misses_two_percent_of_the_converged_continuum():
+    """Known miss, kept as a band (docs/validation.md): loaded at C1 the tip barely moves and the
+    joint model's |d(T)| is 1.4–2.8 % short of the extrapolated continuum (h/2, h/4, h/8);
+    every junction, C1..C4 and B1..B4, stays within 1.3 %."""
+    lines = converged_point_table("joint")
+    rows = [ln for ln in lines if ln.startswith("| 1, ")]
+    assert len(rows) == 4
+    tips = []
+    for row in rows:
+        cells = row.strip("|").split("|")[1:]
+        errs = [float(c.split("[")[0].split("±")[0]) for c in cells]
+        tips.append(errs[4])
+        assert max(abs(e) for i, e in enumerate(errs) if i != 4) < 1.3, row
+    assert -3.0 < min(tips) < -2.0 and max(tips) < -1.3, tips
+    summary = [ln for ln in lines if ln.startswith("| tip |")]
+    assert summary and float(summary[0].split("|")[4]) > 2.0  # "worst + its error" says the target is missed

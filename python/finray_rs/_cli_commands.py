@@ -37,9 +37,14 @@ def solve_command(args: Namespace) -> int:
         hint = _plot_check(False)
         if hint:
             return error(hint.replace("--no-plot", "leave out --figure"))
+    from .contact_accuracy import accurate_contact, contact_cells
+
     try:
         scene = load_scene(args.scene)
         results = solve_scene(scene, model=args.model)
+        if scene.objects:  # the contact forces on the mesh meeting their target (contact_accuracy)
+            for spec, res in zip(scene.fingers, results):
+                res["contact"] = accurate_contact(spec, scene, res["model"])
     except FinrayError as exc:
         return error(str(exc))
     except OSError as exc:
@@ -66,12 +71,13 @@ def solve_command(args: Namespace) -> int:
                       f"  |d| = {cell(d, e, tol, decimals=4):>17} mm")
         if "contact" in res:
             c = res["contact"]
-            print("  objects pressed (frictionless): force each object exerts on the finger")
-            for t, forces, regions in zip(c["travel_m"], c["force_N"], c["regions_m"]):
-                cells = "  ".join(
-                    f"object {b}: F = ({f[0]:+.4f}, {f[1]:+.4f}) N, {len(r)} region(s)"
-                    for b, (f, r) in enumerate(zip(forces, regions))
-                )
+            print(f"  objects pressed (frictionless): force each object exerts on the finger, ± its estimated "
+                  f"discretization error (Richardson, h²; target {100 * c['force_target']:g} % of |F|"
+                  f"{'' if c['met'] else ', ! = above it'}); mesh {c['elems_per_segment']} elements per segment "
+                  f"(chosen from {', '.join(map(str, c['meshes']))} in {c['seconds']:.1f} s)")
+            for t, row, regions in zip(c["travel_m"], contact_cells(c), c["regions_m"]):
+                cells = "  ".join(f"object {b}: {text}, {len(r)} region(s)"
+                                  for b, (text, r) in enumerate(zip(row, regions)))
                 print(f"    travel {t * 1e3:6.2f} mm  {cells}")
     if args.out:
         try:
@@ -251,8 +257,12 @@ def optimize_command(args: Namespace) -> int:
     if not args.no_plot:
         from .figures import tradeoff_figure
 
-        tradeoff_figure(res, args.min_allowable, args.node).savefig(os.path.join(args.out, "tradeoff.png"), dpi=120)
-        lines += ["", "![trade-off](tradeoff.png)"]
+        tradeoff_figure(res, args.min_allowable, args.node, fine=fine, screen_elems=args.elems).savefig(
+            os.path.join(args.out, "tradeoff.png"), dpi=120)
+        lines += ["", "![trade-off](tradeoff.png)", "",
+                  f"The figure's grey points are the screening values ({args.elems} elements per segment) and carry "
+                  "that mesh's error, which is not estimated (a few %: docs/accuracy.md); the front and the optimum "
+                  "are drawn at their re-evaluated values with ± their estimated errors, as in the table."]
     path = os.path.join(args.out, "optimize.md")
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")

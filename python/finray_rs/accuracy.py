@@ -15,9 +15,10 @@ cancel at one mesh), so the estimate uses both differences (:func:`richardson_er
   :data:`SETTLED` times the tolerance (a sequence settled at its solver floor), when the
   estimate is Δ₂ + Δ₃.
 
-A self-contact force (members of the finger touching) converges at first order only (the part
-of a member next to a junction that is excluded from the contact test shrinks with h), so it is
-estimated with p = 1.
+A self-contact force (members of the finger touching, or a skin reaching the base) converges
+at first order only: the zone left out of the check around a junction (fixed by thickness,
+rust/src/contact/selfcheck.rs) ends at a whole element, and the check samples chords and nodes
+rather than the curved skin (docs/accuracy.md). It is estimated with p = 1.
 
 Targets are relative: a displacement's error against the magnitude |d| of its node's
 displacement in that load case (so the small w component of a push along x does not need more

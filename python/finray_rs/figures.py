@@ -26,9 +26,15 @@ def readable_log_axis(ax, values, axis: str = "y") -> None:
     axis_obj.set_minor_formatter(NullFormatter())
 
 
-def tradeoff_figure(res, min_allowable: float, node: int):
+def tradeoff_figure(res, min_allowable: float, node: int, fine: dict | None = None, screen_elems: int | None = None):
     """Compliance [mm/N] against maximum allowable force [N] of every design of an
-    :class:`finray_rs.optimize.OptimizeResult`, its Pareto front, the bound and the optimum."""
+    :class:`finray_rs.optimize.OptimizeResult`, its Pareto front, the bound and the optimum.
+
+    ``fine``: the re-evaluation of :func:`finray_rs.optimize_accuracy.refine_result`; when
+    given, the front and the optimum are drawn at their re-evaluated values with error bars
+    (± the estimated discretization error) and the screened grid is labelled as such: its
+    values carry the screening mesh's error (``screen_elems`` elements per segment), which is
+    not estimated."""
     from ._mpl import require_matplotlib
 
     require_matplotlib()
@@ -39,14 +45,28 @@ def tradeoff_figure(res, min_allowable: float, node: int):
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     ok = [r for r in res.evaluated if r["valid"] and math.isfinite(r["compliance"]) and math.isfinite(r["allowable"])]
+    grid_label = "designs of the grid" if fine is None else (
+        f"grid, screening mesh ({screen_elems} el./seg.; error not estimated, a few %)" if screen_elems
+        else "grid, screening mesh (error not estimated)")
     ax.scatter([r["compliance"] * 1e3 for r in ok], [r["allowable"] for r in ok], s=8, color="0.6",
-               label="designs of the grid")
-    front = [r for r in res.front if math.isfinite(r["allowable"])]
-    ax.plot([r["compliance"] * 1e3 for r in front], [r["allowable"] for r in front], "-o", ms=4,
-            color="#31688e", label="Pareto front")
+               label=grid_label)
+    if fine is None:
+        front = [r for r in res.front if math.isfinite(r["allowable"])]
+        ax.plot([r["compliance"] * 1e3 for r in front], [r["allowable"] for r in front], "-o", ms=4,
+                color="#31688e", label="Pareto front")
+        best = res.best
+    else:
+        front = [r for r in fine["front"] if math.isfinite(r["allowable"]) and math.isfinite(r["compliance"])]
+        front.sort(key=lambda r: r["compliance"])
+        ax.errorbar([r["compliance"] * 1e3 for r in front], [r["allowable"] for r in front],
+                    xerr=[r["compliance_error"] * 1e3 for r in front], yerr=[r["allowable_error"] for r in front],
+                    fmt="-o", ms=4, color="#31688e", capsize=2,
+                    label="Pareto front, re-evaluated (± estimated mesh error, meets the targets)")
+        best = fine["best"]
     ax.axhline(min_allowable, color="#b5432b", ls="--", label=f"bound {min_allowable:g} N")
-    if res.best is not None and math.isfinite(res.best["allowable"]):
-        ax.plot(res.best["compliance"] * 1e3, res.best["allowable"], "*", ms=14, color="#e8a33d", label="optimum")
+    if best is not None and math.isfinite(best["allowable"]):
+        ax.plot(best["compliance"] * 1e3, best["allowable"], "*", ms=14, color="#e8a33d",
+                label="optimum" if fine is None else "optimum, re-evaluated")
     readable_log_axis(ax, [r["allowable"] for r in ok] + [min_allowable])
     ax.set_xlabel(f"compliance |d|/F at node {node} [mm/N]")
     ax.set_ylabel("maximum allowable force [N]")

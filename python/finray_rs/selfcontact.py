@@ -2,8 +2,14 @@
 
 Member-to-member contact is not a constraint of the solvers yet, so a state in which two
 members touch (their deformed chords closer than the sum of their half thicknesses) or a free
-node lies below the base plane (y = 0 for a finger) is not physical: the paths that reach one
-stop there and raise :class:`SelfContactError`, whose ``solution`` keeps the states before it.
+node's skin (half its thickness below it) lies below the base plane (y = 0 for a finger) is not
+physical: the paths that reach one stop there and raise :class:`SelfContactError`, whose
+``solution`` keeps the states before it.
+
+Around a junction the strips overlap by construction: element pairs whose skins are closer
+than one thickness in the undeformed model are not checked against each other, nor nodes whose
+skin is within one thickness of the base (a zone fixed in length, so that the self-contact
+load converges with the mesh; rust/src/contact/selfcheck.rs, docs/accuracy.md).
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ class SelfContact(NamedTuple):
             a, b = self.elements
             return (f"elements {a} and {b} touch ({1e3 * self.distance:.3f} mm apart, "
                     f"{1e3 * self.allowed:.3f} mm of skin between their centerlines)")
-        return f"node {self.node} lies {1e3 * self.distance:.3f} mm below the base plane"
+        return f"the skin of node {self.node} lies {1e3 * self.distance:.3f} mm below the base plane"
 
 
 class SelfContactError(FinrayError):

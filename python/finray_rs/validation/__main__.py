@@ -10,6 +10,8 @@ Subcommands:
     convergence the continuum's own mesh convergence at every point (h/2, h/4, h/8) as JSON.
     collapse    the continuum's collapse load (through loss of definiteness) against the beam
                 models' maximum allowable force (Markdown).
+    hinge       the simple (pinned) connection against a continuum whose ribs end in printed
+                living hinges (necks) of a few thicknesses (Markdown).
 """
 
 from __future__ import annotations
@@ -106,7 +108,7 @@ def _report(args) -> int:
 
 
 def _points(args) -> int:
-    from .points import continuum_error_note, converged_point_table, scene_tables
+    from .points import continuum_error_note, converged_point_table, reference_error_bound, scene_tables
     from .report import load_reference
 
     ref = load_reference(args.reference) if args.reference else load_reference()
@@ -129,12 +131,21 @@ def _points(args) -> int:
             lines, s = scene_tables(name, scene, model)
             print("\n".join(lines) + "\n")
             summary.append((model, name, s))
+    bound = 100 * reference_error_bound()
     print("## Summary\n")
-    print("| model | scene | loaded junction mean / max % | other junctions mean / max % | tip mean / max % | beam mesh error % |")
-    print("|---|---|---|---|---|---|")
+    print(f"Against the stored h/4 continuum. That reference carries its own mesh error: at most {bound:.2f} % "
+          "of |d| (|h/4 − limit| plus the limit's remaining error, the largest over the convergence run's "
+          "point-cases; measured on the default finger only, carried here to every scene as a bound). The last "
+          "column is the largest |error| over all points plus that bound: the error against the mesh-converged "
+          "continuum is at most this. Targets: mean ≤ 1 %, max ≤ 2 %.\n")
+    print("| model | scene | loaded junction mean / max % | other junctions mean / max % | tip mean / max % | "
+          "beam mesh error % | max + reference error % |")
+    print("|---|---|---|---|---|---|---|")
     for model, name, s in summary:
+        worst = max(s["loaded"][1], s["tip"][1], s["other"][1] if s["other"][1] == s["other"][1] else 0.0)
         print(f"| {model} | {name} | {s['loaded'][0]:.2f} / {s['loaded'][1]:.2f} | {s['other'][0]:.2f} / "
-              f"{s['other'][1]:.2f} | {s['tip'][0]:.2f} / {s['tip'][1]:.2f} | {s['beam_error']:.3f} |")
+              f"{s['other'][1]:.2f} | {s['tip'][0]:.2f} / {s['tip'][1]:.2f} | {s['beam_error']:.3f} | "
+              f"{worst + bound + s['beam_error']:.2f} |")
     return 0
 
 
@@ -218,7 +229,17 @@ def main(argv=None) -> int:
     cv.add_argument("--nodes", type=int, nargs="*", default=None, help="loaded nodes (default 1..k)")
     cv.add_argument("--out", default=str(Path(__file__).with_name("continuum_convergence.json")))
     sub.add_parser("collapse", help="collapse loads, continuum vs beam models (needs gmsh; about 30 min)")
+    hg = sub.add_parser("hinge", help="pinned rib ends vs a continuum with necks (needs gmsh; several minutes)")
+    hg.add_argument("--necks", type=float, nargs="*", default=None, help="neck thicknesses [m] (default 0.5, 0.35, "
+                    "0.25 mm)")
+    hg.add_argument("--node", type=int, default=2, help="loaded contact junction (default 2)")
     args = p.parse_args(argv)
+    if args.cmd == "hinge":
+        from .hinge import NECKS, hinge_table
+
+        print("\n".join(hinge_table(tuple(args.necks) if args.necks else NECKS, node=args.node,
+                                    log=lambda m: print(m, file=sys.stderr, flush=True))))
+        return 0
     if args.cmd == "collapse":
         return _collapse(args)
     if args.cmd == "points":

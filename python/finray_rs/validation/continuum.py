@@ -65,6 +65,7 @@ def solve_scene(
     nodes=None,
     plane: str = "stress",
     back: bool = False,
+    mesher=None,
 ) -> dict:
     """Continuum displacements of one scene.
 
@@ -75,6 +76,8 @@ def solve_scene(
         nodes: the loaded nodes i (default 1..k).
         plane: "stress" (default) or "strain" (see :class:`.fem.ContinuumSolver`).
         back: also read the back junctions B1..Bk (centerline points), after T.
+        mesher: (finger, size) -> :class:`.fem.Mesh` of the solid (default
+            :func:`.geometry.mesh_finger`; :mod:`.hinge` passes the finger with necks).
 
     Returns a JSON-ready dict: ``cases[str(i)][j]`` is the list of (u, w) [m] at
     C1..Ck, T (and B1..Bk with ``back``) under ``forces[j]`` at node i, plus mesh and timing
@@ -89,7 +92,7 @@ def solve_scene(
     h_c = float(np.sqrt(12.0 * finger.I[0] / finger.A[0]))  # contact side thickness
     b = float(finger.A[0] / h_c)
     t0 = time.perf_counter()
-    mesh = mesh_finger(finger, size)
+    mesh = (mesh_finger if mesher is None else mesher)(finger, size)
     t_mesh = time.perf_counter() - t0
     P = mesh.points
     ybase = np.abs(P[:, 1]) <= 1e-9 * finger.height

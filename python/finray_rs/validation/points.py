@@ -23,7 +23,7 @@ from ..accuracy import richardson_error
 from ..joints import build_finger
 
 __all__ = ["beam_points", "point_errors", "scene_tables", "CONVERGENCE_PATH", "continuum_error_note",
-           "converged_point_table"]
+           "converged_point_table", "reference_error_bound"]
 
 #: The continuum's own mesh convergence (default scene), made by ``validation convergence``.
 CONVERGENCE_PATH = Path(__file__).with_name("continuum_convergence.json")
@@ -110,6 +110,28 @@ def scene_tables(name: str, scene: dict, model: str) -> tuple[list[str], dict]:
     return lines, summary
 
 
+def reference_error_bound(path: Path = CONVERGENCE_PATH) -> float:
+    """The stored h/4 reference's own error, relative [-]: the largest (|d(h/4) − d∞| + the
+    limit's remaining error) / |d∞| over every point-case of the convergence run (d∞ the
+    Richardson limit of h/2, h/4, h/8); nan without the run. Measured on its scene and load
+    nodes only and carried to the other scenes as a bound (docs/validation.md)."""
+    from .convergence import richardson_vector
+
+    if not path.exists():
+        return math.nan
+    with open(path, encoding="utf-8") as fh:
+        conv = json.load(fh)
+    runs, worst = conv["runs"], 0.0
+    for i, cases in runs[-1]["cases"].items():
+        for j in range(len(conv["forces"])):
+            for p in range(len(conv["points"])):
+                vs = [r["cases"][i][j][p] for r in runs[-3:]]
+                ext, _, err = richardson_vector(*vs)
+                dc = float(np.linalg.norm(ext))
+                worst = max(worst, (abs(float(np.linalg.norm(vs[1])) - dc) + err) / dc)
+    return worst
+
+
 def converged_point_table(model: str, path: Path = CONVERGENCE_PATH) -> list[str]:
     """Markdown: ``model`` against the mesh-converged continuum of the convergence run, at every
     point C1..Ck, T, B1..Bk: signed error of |d| (%) against the Richardson-extrapolated
@@ -131,6 +153,7 @@ def converged_point_table(model: str, path: Path = CONVERGENCE_PATH) -> list[str
              f"h/2, h/4, h/8 with the observed order; cell: error % ± the continuum's remaining error %, "
              f"then [error against the h/4 mesh])", "",
              "| loaded node, force | " + " | ".join(labels) + " |", "|" + "---|" * (len(labels) + 1)]
+    groups: dict = {"loaded junction": [], "other junctions": [], "tip": [], "back junctions": []}
     for i in sorted(runs[-1]["cases"], key=int):
         for j, F in enumerate(forces):
             sol = finger.solve(int(i), float(F))
@@ -140,6 +163,21 @@ def converged_point_table(model: str, path: Path = CONVERGENCE_PATH) -> list[str
                 ext, _, err = richardson_vector(*vs)
                 dc, d4 = float(np.linalg.norm(ext)), float(np.linalg.norm(vs[1]))
                 db = float(np.linalg.norm(sol.displacements[node, :2]))
-                cells.append(f"{100 * (db - dc) / dc:+.2f} ± {100 * err / dc:.2f} [{100 * (db - d4) / d4:+.2f}]")
+                e, r = 100 * (db - dc) / dc, 100 * err / dc
+                cells.append(f"{e:+.2f} ± {r:.2f} [{100 * (db - d4) / d4:+.2f}]")
+                label = labels[p]
+                g = ("loaded junction" if label == f"C{i}" else "tip" if label == "T" else
+                     "back junctions" if label.startswith("B") else "other junctions")
+                groups[g].append((abs(e), r))
             lines.append(f"| {i}, {F:g} N | " + " | ".join(cells) + " |")
+    lines += ["", f"Summary ({model} model against the extrapolated continuum; \"worst + its error\" is the "
+              "largest |error| plus the continuum's remaining error there, the bound the target must meet):", "",
+              "| points | mean abs. error % | max abs. error % | worst + its error % | target (mean / max) |",
+              "|---|---|---|---|---|"]
+    for g, vals in groups.items():
+        if not vals:
+            continue
+        e = np.array(vals)
+        worst = e[np.argmax(e[:, 0])]
+        lines.append(f"| {g} | {e[:, 0].mean():.2f} | {worst[0]:.2f} | {worst[0] + worst[1]:.2f} | 1 / 2 |")
     return lines

@@ -1,11 +1,22 @@
-//! Self-contact detection: members of one model that touch each other, or nodes that pass
-//! below the base plane. Until member-to-member contact is a constraint of its own, every
-//! path that reaches such a state stops there and says so.
+//! Self-contact detection: members of one model that touch each other, or a node's skin
+//! (the disc of half its thickness around it, as the members' capsules) that passes below
+//! the base plane. Until member-to-member contact is a constraint of its own, every path
+//! that reaches such a state stops there and says so.
 //!
 //! Two elements touch when the distance between their deformed chords is below the sum of
-//! their half thicknesses. Pairs that share a node are not checked, nor pairs that are near
-//! each other in the undeformed model (within that sum plus half their lengths: elements
-//! around a junction, where the members merge into one joint).
+//! their half thicknesses (their capsules of radius h/2 overlap). Pairs that share a node are
+//! not checked, nor pairs whose skins are closer than [`JUNCTION_MARGIN`] times their mean
+//! thickness in the undeformed model: the parts of the members around a junction, where the
+//! strips merge into one joint.
+//!
+//! The zone left out around a junction is fixed by length (thickness), not by element
+//! count. An earlier rule left out pairs within the sum of half thicknesses plus half their
+//! lengths: as the mesh was refined, the first pair checked beside a junction started with a
+//! skin gap of only about half an element length, so a vanishing rotation at a pinned joint
+//! closed it (the self-contact load of the simple connection fell from 1.05 N to 0.16 N
+//! between 4 and 64 elements per segment at C3). With a gap of a thickness the first touch
+//! needs a finite deformation and the load converges with the mesh; the rounding of the
+//! zone's end to whole elements makes that convergence first order.
 
 use crate::model::Model;
 
@@ -19,7 +30,8 @@ pub enum SelfContact {
         distance: f64,
         allowed: f64,
     },
-    /// node `node` lies `depth` below the base plane
+    /// the skin of node `node` (its centerline less its half thickness) lies `depth` below
+    /// the base plane
     BelowBase { node: usize, depth: f64 },
 }
 
@@ -50,11 +62,14 @@ pub fn segment_distance(p: [f64; 2], q: [f64; 2], r: [f64; 2], s: [f64; 2]) -> f
         .min(point_seg(s, p, q))
 }
 
-/// The self-contact checker of one model: thickness per element [m] and the optional base
-/// plane y = `base` below which no free node may go.
-/// The element pairs (a < b) that may touch each other: no shared node, and not near each
-/// other in the undeformed model (closer than the sum of their half thicknesses `half` plus
-/// half their lengths: neighbours at a junction overlap by construction).
+/// Undeformed skin gap, in units of the pair's mean thickness (h_a + h_b)/2, below which a
+/// pair of elements is not checked: around a junction the strips overlap (gap ≤ 0) and merge;
+/// the margin keeps the first pair checked a finite gap away from touching at any mesh.
+pub const JUNCTION_MARGIN: f64 = 1.0;
+
+/// The element pairs (a < b) that may touch each other: no shared node, and an undeformed
+/// skin gap d − (h_a + h_b)/2 of at least [`JUNCTION_MARGIN`] · (h_a + h_b)/2 (`half` = h/2
+/// per element [m]; d the distance of the chords).
 pub fn candidate_pairs(model: &Model, half: &[f64]) -> Vec<(usize, usize)> {
     let els = model.elements();
     let x = model.nodes();
@@ -67,7 +82,7 @@ pub fn candidate_pairs(model: &Model, half: &[f64]) -> Vec<(usize, usize)> {
                 continue;
             }
             let d = segment_distance(x[a0], x[a1], x[b0], x[b1]);
-            let near = half[a] + half[b] + 0.5 * (els[a].geometry.l0 + els[b].geometry.l0);
+            let near = (1.0 + JUNCTION_MARGIN) * (half[a] + half[b]);
             if d >= near {
                 pairs.push((a, b));
             }
@@ -76,18 +91,68 @@ pub fn candidate_pairs(model: &Model, half: &[f64]) -> Vec<(usize, usize)> {
     pairs
 }
 
+/// The self-contact checker of one model: thickness per element [m] and the optional base
+/// plane y = `base` below which no free node may go.
 pub struct SelfContactCheck {
     /// element pairs to check (a < b)
     pairs: Vec<(usize, usize)>,
     half: Vec<f64>,
     base: Option<f64>,
+    /// the nodes checked against the base plane (see [`base_nodes`])
+    base_nodes: Vec<BaseNode>,
+}
+
+/// A free node checked against the base plane: its skin lies `offset` below its centerline
+/// (the largest half thickness of its elements, `element`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BaseNode {
+    pub node: usize,
+    pub element: usize,
+    pub offset: f64,
+}
+
+/// The free nodes whose skin may reach the base plane y = `base`: not fixed in x and y, and
+/// an undeformed skin gap y − h/2 − base of at least [`JUNCTION_MARGIN`] · h (h the node's
+/// largest element thickness). Nodes closer to the base lie on the members next to a
+/// support, whose skin meets the base there by construction (the zone is left out by
+/// length, as around a junction, so the first node checked does not creep to the support as
+/// the mesh is refined).
+pub fn base_nodes(model: &Model, half: &[f64], base: f64) -> Vec<BaseNode> {
+    let x = model.nodes();
+    let fixed = model.fixed();
+    let mut best: Vec<Option<(usize, f64)>> = vec![None; model.n_nodes()];
+    for (e, el) in model.elements().iter().enumerate() {
+        for &n in &el.nodes {
+            if best[n].is_none_or(|(_, h)| half[e] > h) {
+                best[n] = Some((e, half[e]));
+            }
+        }
+    }
+    (0..model.n_nodes())
+        .filter(|&n| !(fixed[3 * n] && fixed[3 * n + 1]))
+        .filter_map(|n| {
+            let (element, offset) = best[n]?;
+            let gap = x[n][1] - offset - base;
+            (gap >= JUNCTION_MARGIN * 2.0 * offset).then_some(BaseNode {
+                node: n,
+                element,
+                offset,
+            })
+        })
+        .collect()
 }
 
 impl SelfContactCheck {
     pub fn new(model: &Model, thickness: &[f64], base: Option<f64>) -> Self {
         let half: Vec<f64> = thickness.iter().map(|h| 0.5 * h).collect();
         let pairs = candidate_pairs(model, &half);
-        Self { pairs, half, base }
+        let base_nodes = base.map_or(vec![], |b| base_nodes(model, &half, b));
+        Self {
+            pairs,
+            half,
+            base,
+            base_nodes,
+        }
     }
 
     /// The closest touching pair (or the deepest node below the base) at `state` (3n).
@@ -95,13 +160,12 @@ impl SelfContactCheck {
         let x0 = model.nodes();
         let pos = |n: usize| [x0[n][0] + state[3 * n], x0[n][1] + state[3 * n + 1]];
         if let Some(base) = self.base {
-            let fixed = model.fixed();
             let mut worst: Option<SelfContact> = None;
-            for n in 0..model.n_nodes() {
-                if fixed[3 * n] && fixed[3 * n + 1] {
-                    continue;
-                }
-                let depth = base - pos(n)[1];
+            for &BaseNode {
+                node: n, offset, ..
+            } in &self.base_nodes
+            {
+                let depth = base - (pos(n)[1] - offset);
                 if depth > 0.0 {
                     match worst {
                         Some(SelfContact::BelowBase { depth: d, .. }) if d >= depth => {}

@@ -2,8 +2,8 @@
 //!
 //! Members touch when the distance d between two element chords falls to the sum of their
 //! half thicknesses (the rule and the pair selection of [`crate::contact::selfcheck`]), or a
-//! free node reaches the base plane. The signed gap of the closest pair,
-//! g(u, p) = d(X + u) − (h_a + h_b)/2 (or y_n + w_n − base), vanishes at the self-contact load
+//! free node's skin reaches the base plane. The signed gap of the closest pair,
+//! g(u, p) = d(X + u) − (h_a + h_b)/2 (or y_n + w_n − h_n/2 − base), vanishes at the self-contact load
 //! λs: g(u(λs, p), p) = 0. With u_λ = K⁻¹F, u_p = −K⁻¹ ∂R/∂p and the adjoint K ψ = ∂g/∂u,
 //!
 //! ```text
@@ -19,7 +19,7 @@
 use super::actions::residual_design_derivative;
 use super::quantities::{free_dot, tight_newton, Adjoint};
 use super::DesignField;
-use crate::contact::selfcheck::candidate_pairs;
+use crate::contact::selfcheck::{base_nodes, candidate_pairs};
 use crate::control::{newton_fixed_load, Workspace};
 use crate::error::{Error, Result};
 use crate::model::Model;
@@ -80,8 +80,7 @@ fn point_segment(x: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [[f64; 2]; 3]) 
 
 impl GapFunction {
     /// Pairs as [`crate::contact::selfcheck::candidate_pairs`] selects them: no shared
-    /// node, and not near each other in the undeformed model (within the sum of the half
-    /// thicknesses plus half their lengths).
+    /// node, and an undeformed skin gap of at least the junction margin.
     pub fn new(model: &Model, thickness: &[f64], base: Option<f64>) -> Self {
         let half: Vec<f64> = thickness.iter().map(|h| 0.5 * h).collect();
         let pairs = candidate_pairs(model, &half);
@@ -99,18 +98,14 @@ impl GapFunction {
             dh: vec![],
         };
         if let Some(base) = self.base {
-            let fixed = model.fixed();
-            for n in 0..model.n_nodes() {
-                if fixed[3 * n] && fixed[3 * n + 1] {
-                    continue;
-                }
-                let g = pos(n)[1] - base;
+            for bn in base_nodes(model, &self.half, base) {
+                let g = pos(bn.node)[1] - bn.offset - base;
                 if g < best.value {
                     best = Gap {
                         value: g,
-                        kind: GapKind::BelowBase { node: n },
-                        dpos: vec![(n, [0.0, 1.0])],
-                        dh: vec![],
+                        kind: GapKind::BelowBase { node: bn.node },
+                        dpos: vec![(bn.node, [0.0, 1.0])],
+                        dh: vec![(bn.element, -0.5)],
                     };
                 }
             }
