@@ -202,7 +202,13 @@ def test_max_allowable_force_reports_no_critical_point_off_the_primary_path():
     # stable by numpy's eigenvalues.
     g = FinRay(n_crossbeams=5, elems_per_segment=2)
     r = g.max_allowable_force(1)
-    assert r.force == np.inf and r.kind is None
+    # no critical point; since the base check tests a node's skin (half its thickness below
+    # it), the first contact-side node's skin reaches the base plane at about 63 N: checked
+    # here by numpy on the load-control state at that force
+    assert r.kind == "self-contact" and 50 < r.force < 100, (r.force, r.kind)
+    n = r.self_contact.node
+    u = g.model.solve(g.point_load(1, r.force * (1 + 1e-6))).displacements
+    assert g.nodes[n, 1] + u[n, 1] - 0.5e-3 < 0 < g.nodes[n, 1] - 0.5e-3
     s = r.solution
     assert np.all(s.load_factors >= 0)
     for k in range(0, len(s.load_factors), max(1, len(s.load_factors) // 8)):

@@ -16,6 +16,7 @@ touching) is exact.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -51,11 +52,14 @@ def accurate_contact(spec, scene, model: str, *, target: float = FORCE_TARGET,
                 vals[(s, b, "abs")] = float(math.hypot(f[0], f[1]))
         return vals, res
 
-    def tolerance(key, vals):
-        s, b, _ = key
+    def tolerance(key: Any, vals: Any) -> float:
+        s, b, _ = key  # (station, object, component)
         return target * vals[(s, b, "abs")]
 
-    conv = converge(evaluate, tolerance, max_elems=max_elems, required=lambda key, label: key[2] == "abs")
+    def required(key: Any, label: Any) -> bool:
+        return key[2] == "abs"  # the magnitudes drive the mesh; the components are estimated too
+
+    conv = converge(evaluate, tolerance, max_elems=max_elems, required=required)
     out = dict(conv.result)
     est = conv.estimates
     out["force_error_N"] = [[[est[(s, b, c)].error for c in ("x", "y", "abs")] for b in range(len(forces))]

@@ -177,7 +177,7 @@ def converged_point_table(model: str, path: Path = CONVERGENCE_PATH) -> list[str
     for g, vals in groups.items():
         if not vals:
             continue
-        e = np.array(vals)
-        worst = e[np.argmax(e[:, 0])]
-        lines.append(f"| {g} | {e[:, 0].mean():.2f} | {worst[0]:.2f} | {worst[0] + worst[1]:.2f} | 1 / 2 |")
+        table = np.array(vals)  # (n, 2): |error|, remaining error [%]
+        worst = table[np.argmax(table[:, 0])]
+        lines.append(f"| {g} | {table[:, 0].mean():.2f} | {worst[0]:.2f} | {worst[0] + worst[1]:.2f} | 1 / 2 |")
     return lines

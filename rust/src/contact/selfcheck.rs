@@ -123,7 +123,7 @@ pub fn base_nodes(model: &Model, half: &[f64], base: f64) -> Vec<BaseNode> {
     let mut best: Vec<Option<(usize, f64)>> = vec![None; model.n_nodes()];
     for (e, el) in model.elements().iter().enumerate() {
         for &n in &el.nodes {
-            if best[n].is_none_or(|(_, h)| half[e] > h) {
+            if best[n].map_or(true, |(_, h)| half[e] > h) {
                 best[n] = Some((e, half[e]));
             }
         }
