@@ -21,7 +21,6 @@ Command: ``python -m finray_rs.validation hinge`` (needs gmsh; several minutes).
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
