@@ -56,24 +56,14 @@ def continuum_collapse(params: dict, node: int, *, size: float, nu: float = 0.3,
     ``extrapolated`` (F at λ_min = 0 from the last three states) [N], ``how`` ("newton" |
     "eigenvalue"), the path ``forces`` [N] and ``lambda_min`` (tangent units), mesh data and
     the time [s]. ``progress``: an optional text stream for one line per accepted state."""
-    from .continuum import finger_for
-    from .fem import ContinuumSolver, clipped_edge_load
-    from .geometry import mesh_finger
+    from .continuum import clamped_solver, finger_for, outer_edges
+    from .fem import clipped_edge_load
 
     t0 = time.perf_counter()
     finger = finger_for(params)
-    E = float(finger.E[0])
-    h_c = float(np.sqrt(12.0 * finger.I[0] / finger.A[0]))
-    b = float(finger.A[0] / h_c)
-    mesh = mesh_finger(finger, size)
-    P = mesh.points
-    ybase = np.abs(P[:, 1]) <= 1e-9 * finger.height
-    fixed = np.zeros(mesh.n_dofs, dtype=bool)
-    fixed[0::2] = ybase
-    fixed[1::2] = ybase
-    solver = ContinuumSolver(mesh, E=E, nu=nu, b=b, fixed=fixed, plane=plane)
-    edges = mesh.boundary_edges()
-    outer = edges[np.all(np.abs(P[edges, 0] + h_c / 2) <= 1e-9 * finger.height, axis=1)]
+    solver, h_c, _ = clamped_solver(finger, size, nu=nu, plane=plane)
+    mesh = solver.mesh
+    outer = outer_edges(finger, mesh, h_c)
     yi = float(finger.nodes[finger.node(node), 1])
     f_unit = clipped_edge_load(mesh, outer, lambda x: np.tile([1.0 / h_c, 0.0], (len(x), 1)),
                                (1, yi - h_c / 2, yi + h_c / 2))

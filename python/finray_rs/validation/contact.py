@@ -145,26 +145,14 @@ def press_cylinder(params: dict, *, size: float, radius: float, junction: int, t
     Returns a JSON-ready dict: per travel the push force [N], the force on the finger (Fx, Fy),
     the contact region (min, max reference height of the contact nodes) [m], the junction
     displacements (C1..Ck, T) [m], plus mesh, iteration and timing data."""
-    from .continuum import finger_for
-    from .geometry import mesh_finger
+    from .continuum import clamped_solver, finger_for, outer_edges
 
     finger = finger_for(params)
-    E = float(finger.E[0])
-    h_c = float(np.sqrt(12.0 * finger.I[0] / finger.A[0]))
-    b = float(finger.A[0] / h_c)
-    t0 = time.perf_counter()
-    mesh = mesh_finger(finger, size)
-    t_mesh = time.perf_counter() - t0
-    P = mesh.points
-    base = np.abs(P[:, 1]) <= 1e-9 * finger.height
-    fixed = np.zeros(mesh.n_dofs, dtype=bool)
-    fixed[0::2] = base
-    fixed[1::2] = base
-    solver = ContinuumSolver(mesh, E=E, nu=nu, b=b, fixed=fixed, plane=plane)
-    edges = mesh.boundary_edges()
-    on_face = np.all(np.abs(P[edges, 0] + h_c / 2) <= 1e-9 * finger.height, axis=1)
-    cand = np.unique(edges[on_face])
-    cand = cand[~base[cand]]
+    solver, h_c, t_mesh = clamped_solver(finger, size, nu=nu, plane=plane)
+    mesh, P = solver.mesh, solver.mesh.points
+    cand = np.unique(outer_edges(finger, mesh, h_c))
+    cand = cand[~solver.fixed[2 * cand]]
+    E, b = solver.E, solver.b
     contact = RigidCircleContact(solver, cand, radius)
     k = finger.n_crossbeams
     y = float(finger.nodes[finger.node(junction), 1])

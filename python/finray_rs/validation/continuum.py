@@ -55,6 +55,30 @@ def finger_for(params: dict, **extra):
     return FinRay(**params, **extra)
 
 
+def clamped_solver(finger, size: float, *, nu: float = 0.3, plane: str = "stress", mesher=None):
+    """The finger's solid meshed at element size ``size`` [m] (``mesher``, default
+    :func:`.geometry.mesh_finger`), its base edge y = 0 clamped: (solver, contact side's
+    thickness h [m], meshing time [s]). One Young's modulus for all members."""
+    from .geometry import mesh_finger
+
+    E = float(finger.E[0])
+    if not np.allclose(finger.E, E):
+        raise ValueError("the continuum reference supports one Young's modulus for all members")
+    h_c = float(np.sqrt(12.0 * finger.I[0] / finger.A[0]))  # contact side thickness
+    b = float(finger.A[0] / h_c)
+    t0 = time.perf_counter()
+    mesh = (mesh_finger if mesher is None else mesher)(finger, size)
+    t_mesh = time.perf_counter() - t0
+    base = np.abs(mesh.points[:, 1]) <= 1e-9 * finger.height
+    return ContinuumSolver(mesh, E=E, nu=nu, b=b, fixed=np.repeat(base, 2), plane=plane), h_c, t_mesh
+
+
+def outer_edges(finger, mesh, h_c: float) -> np.ndarray:
+    """(e, 3) boundary edges on the contact side's outer face x = −h/2."""
+    edges = mesh.boundary_edges()
+    return edges[np.all(np.abs(mesh.points[edges, 0] + h_c / 2) <= 1e-9 * finger.height, axis=1)]
+
+
 def solve_scene(
     params: dict,
     *,
@@ -83,25 +107,10 @@ def solve_scene(
     C1..Ck, T (and B1..Bk with ``back``) under ``forces[j]`` at node i, plus mesh and timing
     data.
     """
-    from .geometry import mesh_finger
-
     finger = finger_for(params)
-    E = float(finger.E[0])
-    if not np.allclose(finger.E, E):
-        raise ValueError("the continuum reference supports one Young's modulus for all members")
-    h_c = float(np.sqrt(12.0 * finger.I[0] / finger.A[0]))  # contact side thickness
-    b = float(finger.A[0] / h_c)
-    t0 = time.perf_counter()
-    mesh = (mesh_finger if mesher is None else mesher)(finger, size)
-    t_mesh = time.perf_counter() - t0
-    P = mesh.points
-    ybase = np.abs(P[:, 1]) <= 1e-9 * finger.height
-    fixed = np.zeros(mesh.n_dofs, dtype=bool)
-    fixed[0::2] = ybase
-    fixed[1::2] = ybase
-    solver = ContinuumSolver(mesh, E=E, nu=nu, b=b, fixed=fixed, plane=plane)
-    edges = mesh.boundary_edges()
-    outer = edges[np.all(np.abs(P[edges, 0] + h_c / 2) <= 1e-9 * finger.height, axis=1)]
+    solver, h_c, t_mesh = clamped_solver(finger, size, nu=nu, plane=plane, mesher=mesher)
+    mesh = solver.mesh
+    outer = outer_edges(finger, mesh, h_c)
     k = finger.n_crossbeams
     ys = [float(finger.nodes[finger.node(i), 1]) for i in range(1, k + 2)]
     read_pts = [(0.0, y) for y in ys[:-1]] + [(0.0, finger.height)]
@@ -124,8 +133,8 @@ def solve_scene(
     return {
         "params": {k_: v for k_, v in params.items()},
         "plane": plane,
-        "E": E,
-        "b": b,
+        "E": solver.E,
+        "b": solver.b,
         "h": h_c,
         "width": finger.width,
         "n_crossbeams": k,
