@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from finray_rs import FinRay, _core
+from finray_rs import FinRay, Model, _core
 from finray_rs.errors import GeometryError, ModelError, OptionsError
 from finray_rs.gradient_opt import DesignEvaluator, DesignProblem, optimize_design, optimize_gradient
 from finray_rs.optimize import evaluate_tradeoff
@@ -117,7 +117,7 @@ def test_allowable_force_gradient_equals_central_differences(d):
 
     f0, g0, kind = allow(vals)
     if not math.isfinite(f0) or kind == "bifurcation":
-        # none up to 100 N / one finger height; bifurcations: see the xfail test below
+        # none up to 100 N / one finger height; bifurcations: see the numpy test below
         return
     fd = []
     for n in names:
@@ -130,23 +130,60 @@ def test_allowable_force_gradient_equals_central_differences(d):
     _agree(names, vals, g0, fd, 1e-6)
 
 
-@pytest.mark.xfail(strict=True, reason="known: the bifurcation-load gradient disagrees with central differences on "
-                   "this Fin-Ray bifurcation (a rib of a simple-connected finger); it agrees on Euler's column")
-def test_bifurcation_gradient_on_a_simple_connected_finger():
-    """Found by hypothesis: k = 4, simple, node 1. The exact dλc/dh_contact is 5726 N/m, central
-    differences give 3006 N/m (steps 1e-8..1e-7 m agree); unresolved (docs/optimization.md)."""
+def _finger_model(vals, k=4, connection="simple", elems=4):
+    """The finger of design values ``vals`` built without the design parametrization: FinRay's
+    mesh (build_finray) with each member's A = b h, I = b h³/12 set from its member index."""
+    f = FinRay(n_crossbeams=k, connection=connection, top_angle=vals["top_angle"], elems_per_segment=elems,
+               h={"contact": vals["h_contact"], "back": vals["h_back"], "ribs": 1e-3})
+    assert np.allclose(vals["rib_heights"], [f.nodes[f.node(j), 1] for j in range(1, k + 1)], rtol=0, atol=1e-15)
+    h = np.array([vals["h_contact"], vals["h_back"], *vals["h_ribs"]])[f.member]  # member 0, 1, 1 + j
+    b = 0.020
+    m = Model(f.nodes, f.elements, E=f.E, A=b * h, I=b * h ** 3 / 12, releases=f.releases,
+              supports={int(c): "clamped" for c in f.clamped})
+    return f, m
+
+
+def _bifurcation_load_by_numpy(vals, node, lam0, deltas=(2e-3, 1.5e-3, 1e-3, 5e-4)):
+    """The load factor where the eigenvalue of the dense tangent closest to zero (numpy eigvalsh
+    over the free dofs) crosses zero on the load-controlled primary path: a cubic through it at
+    λ0 (1 − δ) for the four δ, its real root nearest λ0."""
+    f, m = _finger_model(vals)
+    free = np.ones(3 * len(f.nodes), bool)
+    for c in f.clamped:
+        free[3 * int(c):3 * int(c) + 3] = False
+    lams = np.array([lam0 * (1 - d) for d in deltas])
+    mus = []
+    for lam in lams:
+        state = m.solve(f.point_load(node, lam), tol=1e-13, tol_disp=1e-14).displacements
+        w = np.linalg.eigvalsh(m.tangent_dense(state)[np.ix_(free, free)])
+        mus.append(w[np.argmin(np.abs(w))])
+    roots = np.roots(np.polyfit(lams - lam0, mus, len(lams) - 1))
+    roots = roots[np.abs(roots.imag) < 1e-12].real + lam0
+    return float(roots[np.argmin(np.abs(roots - lam0))])
+
+
+def test_bifurcation_load_and_gradient_against_numpy_eigenvalues():
+    """Found by hypothesis: k = 4, simple, node 1, a rib's buckling (a pitchfork: φᵀF ≈ 1e-12).
+    The path's location stops with an eigenvalue of 6.1e-8 (dμ/dλ ≈ −1.5e-3), 3.4e-5 short of
+    the bifurcation in λ; central differences of located loads with steps of 1e-8 m measured
+    that error (the old strict xfail: 3006 against 5726 N/m). The sensitivity layer now refines
+    the point (Newton on R = 0, μ = 0): its load equals numpy's zero crossing of the dense
+    tangent's eigenvalue, and its exact dλc/dh_contact the central differences of that
+    reference (measured 4e-7; the reference's own noise is ~1e-7)."""
     gap = 0.072 / 5
     params = _params(4, "simple")
     vals = {"h_contact": 0.0012892925506509459, "h_back": 0.0012,
             "h_ribs": [0.0011443594438610306, 0.0008, 0.0008, 0.001154986414935463],
             "rib_heights": [(j + 1) * gap for j in range(4)], "top_angle": math.radians(25), "inclination": 0.0}
     c = _core.finray_design_evaluate(params, vals, ["h_contact"], 0, 0.4, [1])["critical"][0]
-    assert c["kind"] == "bifurcation"
-    h = 1e-8
-    fp = _core.finray_design_evaluate(params, _set(vals, "h_contact", vals["h_contact"] + h), ["h_contact"], 0, 0.4, [1])
-    fm = _core.finray_design_evaluate(params, _set(vals, "h_contact", vals["h_contact"] - h), ["h_contact"], 0, 0.4, [1])
-    fd = (fp["critical"][0]["force"] - fm["critical"][0]["force"]) / (2 * h)
-    assert abs(c["gradient"][0] - fd) <= 1e-4 * abs(fd)
+    assert c["kind"] == "bifurcation" and c["refined"] and c["refinement_iterations"] >= 1
+    ref = _bifurcation_load_by_numpy(vals, 1, c["force"])
+    assert abs(c["force"] - ref) <= 1e-8 * ref, (c["force"], c["located_force"], ref)
+    g = c["gradient"][0]
+    h = 3e-7
+    fd = (_bifurcation_load_by_numpy(_set(vals, "h_contact", vals["h_contact"] + h), 1, c["force"] + g * h)
+          - _bifurcation_load_by_numpy(_set(vals, "h_contact", vals["h_contact"] - h), 1, c["force"] - g * h)) / (2 * h)
+    assert abs(g - fd) <= 1e-6 * abs(fd), (g, fd)
 
 
 def test_values_equal_the_independent_python_paths_on_the_grid_optimum():
@@ -219,3 +256,56 @@ def test_cli_method_gradient_writes_the_report(tmp_path):
         assert section in text
     assert main(["optimize", "--method", "gradient", "--quick", "--node", "4", "--no-plot", "--quiet",
                  "--out", str(out)]) == 1
+
+
+def test_joint_model_parameter_gradients_equal_central_differences():
+    """ζ (rigid zones, tip included), the rigid zones' stiffness factor and the shear factor κ of
+    JointFinRay: the compliance gradient against central differences of JointFinRay.solve (the
+    Python model, independent of the design fields), the first critical load's against
+    Richardson-extrapolated central differences of the located load."""
+    from finray_rs import JointFinRay
+    from finray_rs.joint_design import evaluate_joint_design
+
+    names = ["rigid_zones", "rigid_factor", "shear_factor"]
+    opts = dict(n_crossbeams=3, elems_per_segment=4, rigid_zones=0.4)
+    x0 = {"rigid_zones": 0.4, "rigid_factor": 1e3, "shear_factor": 5.0 / 6.0}
+    r = evaluate_joint_design(names, node=2, force=0.4, critical_node=3, **opts)
+    assert r["critical"]["found"] and r["critical"]["kind"] == "limit"
+
+    def with_(name, x):
+        return {**opts, name: x}
+
+    def compliance(o):
+        j = JointFinRay(**o)
+        return j.solve(2, 0.4, tol=1e-13, tol_disp=1e-14).displacement(j.node(2)) / 0.4
+
+    def critical(o):
+        return evaluate_joint_design(names, node=2, force=0.4, critical_node=3, **o)["critical"]["force"]
+
+    fd_c, fd_l = [], []
+    for n in names:
+        h = 1e-4 * x0[n]
+        fd_c.append((compliance(with_(n, x0[n] + h)) - compliance(with_(n, x0[n] - h))) / (2 * h))
+
+        def central(hh):
+            return (critical(with_(n, x0[n] + hh)) - critical(with_(n, x0[n] - hh))) / (2 * hh)
+
+        fd_l.append((4 * central(1e-3 * x0[n]) - central(2e-3 * x0[n])) / 3)
+    for exact, fd in ((r["compliance_gradient"], fd_c), (r["critical"]["gradient"], fd_l)):
+        scaled_e, scaled_f = np.asarray(exact) * [x0[n] for n in names], np.asarray(fd) * [x0[n] for n in names]
+        big = np.abs(scaled_f).max()
+        err = np.abs(scaled_e - scaled_f) / np.maximum(np.abs(scaled_f), 1e-3 * big)
+        assert err.max() <= 1e-6, (exact, fd, err)
+
+
+def test_joint_design_errors_are_named():
+    from finray_rs.joint_design import joint_fields
+
+    with pytest.raises(ModelError, match="unknown joint design variable"):
+        joint_fields(["zeta"], n_crossbeams=2)
+    with pytest.raises(ModelError, match="positive value"):
+        joint_fields(["rigid_zones"], n_crossbeams=2, rigid_zones=0.0)
+    with pytest.raises(ModelError, match="tip_zone"):
+        joint_fields(["tip_zone"], n_crossbeams=2)
+    with pytest.raises(ModelError, match="Timoshenko"):
+        joint_fields(["shear_factor"], n_crossbeams=2, timoshenko=False)

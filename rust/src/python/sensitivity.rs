@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use numpy::ndarray::{Array1, Array2};
-use numpy::IntoPyArray;
+use numpy::{IntoPyArray, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -162,6 +162,10 @@ fn finray_design_evaluate<'py>(
         kind: &'static str,
         gradient: Vec<f64>,
         breaking: Vec<f64>,
+        /// the load factor as located on the path (`force` is refined at a bifurcation)
+        located: f64,
+        refined: bool,
+        refinement_iterations: usize,
         /// (load factor, gradient, kind)
         self_contact: Option<(f64, Vec<f64>, &'static str)>,
     }
@@ -259,6 +263,9 @@ fn finray_design_evaluate<'py>(
                 kind: "none",
                 gradient: vec![f64::NAN; vars.len()],
                 breaking: vec![f64::NAN; vars.len()],
+                located: lam_c,
+                refined: false,
+                refinement_iterations: 0,
                 self_contact: sc,
             };
             if let Some(cp) = cp {
@@ -274,6 +281,9 @@ fn finray_design_evaluate<'py>(
                 });
                 let s = critical_load_gradient(&model, &f, &cp, &fields, hint.as_deref())?;
                 c.kind = s.kind.as_str();
+                c.force = s.load_factor;
+                c.refined = s.refined;
+                c.refinement_iterations = s.refinement_iterations;
                 c.gradient = s.gradient;
                 c.breaking = s.symmetry_breaking;
             }
@@ -316,6 +326,9 @@ fn finray_design_evaluate<'py>(
         d.set_item("node", c.node)?;
         d.set_item("found", c.found)?;
         d.set_item("force", c.force)?;
+        d.set_item("located_force", c.located)?;
+        d.set_item("refined", c.refined)?;
+        d.set_item("refinement_iterations", c.refinement_iterations)?;
         d.set_item("kind", c.kind)?;
         d.set_item("gradient", Array1::from_vec(c.gradient).into_pyarray(py))?;
         d.set_item(
@@ -341,7 +354,197 @@ fn finray_design_evaluate<'py>(
     Ok(out)
 }
 
+/// Design fields (nv variables) from arrays: `dx` (nv, n, 2) [m per unit], `dea`, `dei`,
+/// `dga` (nv, m) [N, N·m², N per unit].
+fn fields_from_arrays(
+    model: &Model,
+    names: &[String],
+    dx: &PyReadonlyArray3<'_, f64>,
+    dea: &PyReadonlyArray2<'_, f64>,
+    dei: &PyReadonlyArray2<'_, f64>,
+    dga: &PyReadonlyArray2<'_, f64>,
+) -> Result<Vec<DesignField>, Error> {
+    let (dx, dea, dei, dga) = (
+        dx.as_array(),
+        dea.as_array(),
+        dei.as_array(),
+        dga.as_array(),
+    );
+    let (nv, n, m) = (names.len(), model.n_nodes(), model.n_elements());
+    if dx.shape() != [nv, n, 2]
+        || [dea.shape(), dei.shape(), dga.shape()]
+            .iter()
+            .any(|s| *s != [nv, m])
+    {
+        return Err(Error::InvalidInput(format!(
+            "design fields of {nv} variables need dx ({nv}, {n}, 2) and dea, dei, dga ({nv}, {m}); got {:?}, {:?}, {:?}, {:?}",
+            dx.shape(),
+            dea.shape(),
+            dei.shape(),
+            dga.shape()
+        )));
+    }
+    let fields: Vec<DesignField> = names
+        .iter()
+        .enumerate()
+        .map(|(v, name)| {
+            let mut f = DesignField::zero(name, n, m);
+            for (i, d) in f.dx.iter_mut().enumerate() {
+                *d = [dx[[v, i, 0]], dx[[v, i, 1]]];
+            }
+            for k in 0..m {
+                f.dea[k] = dea[[v, k]];
+                f.dei[k] = dei[[v, k]];
+                f.dga[k] = dga[[v, k]];
+            }
+            f
+        })
+        .collect();
+    for f in &fields {
+        f.check(model)?;
+    }
+    Ok(fields)
+}
+
+/// Design sensitivities of any model (`finray_rs.joint_design` builds the fields of the
+/// joint model's parameters).
+///
+/// `names`, `dx` (nv, n, 2), `dea`, `dei`, `dga` (nv, m): the design fields (derivatives of
+/// node coordinates, EA, EI and κGA per unit of each variable); `load` (n, 3): the dead load.
+/// `node`: the node whose displacement (u, w, θ) under `load` and its Jacobian (3, nv) are
+/// wanted (load control to λ = 1, tight tolerances). `critical`: also the first critical
+/// point on the arc-length path of `load` (first step 0.1, up to `max_load_factor`, until
+/// |u| of global dof `watch[0]` reaches `watch[1]`) and the gradient of its load factor.
+#[pyfunction]
+#[pyo3(signature = (model, names, dx, dea, dei, dga, load, node=None, critical=false, max_load_factor=100.0, watch=None, critical_tol=1e-12))]
+#[allow(clippy::too_many_arguments)]
+fn model_design_evaluate<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, super::PyModel>,
+    names: Vec<String>,
+    dx: PyReadonlyArray3<'py, f64>,
+    dea: PyReadonlyArray2<'py, f64>,
+    dei: PyReadonlyArray2<'py, f64>,
+    dga: PyReadonlyArray2<'py, f64>,
+    load: PyReadonlyArray2<'py, f64>,
+    node: Option<usize>,
+    critical: bool,
+    max_load_factor: f64,
+    watch: Option<(usize, f64)>,
+    critical_tol: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let model: &Model = &model.inner;
+    let fields =
+        fields_from_arrays(model, &names, &dx, &dea, &dei, &dga).map_err(|e| err(py, e))?;
+    let fref = super::checked_state(py, model, &load)?;
+    if let Some(i) = node.filter(|&i| i >= model.n_nodes()) {
+        return Err(err(
+            py,
+            Error::InvalidInput(format!(
+                "node {i} does not exist ({} nodes)",
+                model.n_nodes()
+            )),
+        ));
+    }
+    if !(max_load_factor.is_finite() && max_load_factor > 0.0) {
+        return Err(err(
+            py,
+            Error::InvalidInput(format!(
+                "max_load_factor must be finite and > 0, got {max_load_factor}"
+            )),
+        ));
+    }
+    type Disp = Option<([f64; 3], Vec<[f64; 3]>)>;
+    type Crit = Option<(
+        Option<crate::sensitivity::quantities::CriticalSensitivity>,
+        f64,
+    )>;
+    let run = || -> Result<(Disp, Crit, [f64; 2]), Error> {
+        let mut times = [0.0; 2];
+        let disp = match node {
+            Some(i) => {
+                let t = Instant::now();
+                let state = solve_state(model, &fref)?;
+                let mut adj = Adjoint::new(model, &state)?;
+                let ns = node_sensitivity(&mut adj, i, &fields)?;
+                times[0] = t.elapsed().as_secs_f64();
+                Some((ns.value, ns.gradient))
+            }
+            None => None,
+        };
+        let crit = if critical {
+            let t = Instant::now();
+            let (cp, trace) =
+                first_critical_point(model, &fref, max_load_factor, watch, critical_tol)?;
+            let out = match cp {
+                None => (None, f64::INFINITY),
+                Some(cp) => {
+                    let path = &trace.path;
+                    let st = cp.step.min(path.states.len().saturating_sub(2));
+                    let hint: Option<Vec<f64>> = (path.states.len() >= 2).then(|| {
+                        let dl = path.load_factors[st + 1] - path.load_factors[st];
+                        path.states[st + 1]
+                            .iter()
+                            .zip(&path.states[st])
+                            .map(|(a, b)| (a - b) / dl)
+                            .collect()
+                    });
+                    let s = critical_load_gradient(model, &fref, &cp, &fields, hint.as_deref())?;
+                    (Some(s), cp.load_factor)
+                }
+            };
+            times[1] = t.elapsed().as_secs_f64();
+            Some(out)
+        } else {
+            None
+        };
+        Ok((disp, crit, times))
+    };
+    let (disp, crit, times) = py.detach(run).map_err(|e| err(py, e))?;
+    let out = PyDict::new(py);
+    let nv = names.len();
+    out.set_item("variables", PyList::new(py, &names)?)?;
+    if let Some((value, grad)) = disp {
+        out.set_item(
+            "displacement",
+            Array1::from_vec(value.to_vec()).into_pyarray(py),
+        )?;
+        out.set_item(
+            "displacement_jacobian",
+            Array2::from_shape_fn((3, nv), |(r, j)| grad[j][r]).into_pyarray(py),
+        )?;
+    }
+    if let Some((s, located)) = crit {
+        let d = PyDict::new(py);
+        d.set_item("found", s.is_some())?;
+        d.set_item("located_force", located)?;
+        match s {
+            None => {
+                d.set_item("force", f64::INFINITY)?;
+                d.set_item("kind", "none")?;
+                d.set_item("gradient", Array1::from_elem(nv, f64::NAN).into_pyarray(py))?;
+                d.set_item("refined", false)?;
+            }
+            Some(s) => {
+                d.set_item("force", s.load_factor)?;
+                d.set_item("kind", s.kind.as_str())?;
+                d.set_item("gradient", Array1::from_vec(s.gradient).into_pyarray(py))?;
+                d.set_item(
+                    "symmetry_breaking",
+                    Array1::from_vec(s.symmetry_breaking).into_pyarray(py),
+                )?;
+                d.set_item("refined", s.refined)?;
+            }
+        }
+        out.set_item("critical", d)?;
+    }
+    out.set_item("time_displacement", times[0])?;
+    out.set_item("time_critical", times[1])?;
+    Ok(out)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(finray_design_evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(model_design_evaluate, m)?)?;
     Ok(())
 }

@@ -27,12 +27,13 @@ fn element_force(
     let x2 = [HD::new(x[b][0], dxb[0], 0.0), HD::new(x[b][1], dxb[1], 0.0)];
     let ea = HD::new(el.section.ea, d1.map_or(0.0, |d| d.dea[k]), 0.0);
     let ei = HD::new(el.section.ei, d1.map_or(0.0, |d| d.dei[k]), 0.0);
+    let gas = HD::new(el.section.gas, d1.map_or(0.0, |d| d.dga[k]), 0.0);
     let dofs = [3 * a, 3 * a + 1, 3 * a + 2, 3 * b, 3 * b + 1, 3 * b + 2];
     let p: [HD; 6] = std::array::from_fn(|i| {
         let g = dofs[i];
         HD::new(state[g], v1.map_or(0.0, |v| v[g]), v2.map_or(0.0, |v| v[g]))
     });
-    internal_force(x1, x2, ea, ei, el.section.gas, el.releases, &p)
+    internal_force(x1, x2, ea, ei, gas, el.releases, &p)
 }
 
 fn scatter(model: &Model, k: usize, q: &[HD; 6], part: impl Fn(&HD) -> f64, out: &mut [f64]) {

@@ -34,13 +34,13 @@ fn local_rotation(theta: HD, cos_alpha: HD, sin_alpha: HD) -> HD {
 
 /// Global internal force `q = Bᵀ q_l` (eq. 15) of an element from node 1 at `x1` to node 2 at
 /// `x2` (undeformed, m), axial and bending rigidity `ea` [N], `ei` [N·m²], shear rigidity
-/// `gas` [N] (∞: Euler–Bernoulli), releases, and dofs `p = [u1, w1, θ1, u2, w2, θ2]`.
+/// `gas` [N] (value ∞: Euler–Bernoulli, whose derivative parts are ignored), releases, and dofs `p = [u1, w1, θ1, u2, w2, θ2]`.
 pub fn internal_force(
     x1: [HD; 2],
     x2: [HD; 2],
     ea: HD,
     ei: HD,
-    gas: f64,
+    gas: HD,
     releases: Releases,
     p: &[HD; 6],
 ) -> [HD; 6] {
@@ -62,7 +62,7 @@ pub fn internal_force(
         local_rotation(p[2], cos_alpha, sin_alpha),
         local_rotation(p[5], cos_alpha, sin_alpha),
     ];
-    let phi = if gas.is_finite() {
+    let phi = if gas.re.is_finite() {
         ei * 12.0 / (l0 * l0 * gas)
     } else {
         HD::c(0.0)
@@ -119,7 +119,7 @@ mod tests {
                         [HD::c(b[0]), HD::c(b[1])],
                         HD::c(sec.ea),
                         HD::c(sec.ei),
-                        gas,
+                        HD::c(gas),
                         rel,
                         &pd,
                     );
@@ -160,7 +160,7 @@ mod second_order_tests {
                 [HD::c(b[0]), HD::c(b[1])],
                 HD::c(sec.ea),
                 HD::c(sec.ei),
-                f64::INFINITY,
+                HD::c(f64::INFINITY),
                 rel,
                 &pd,
             );
@@ -178,6 +178,40 @@ mod second_order_tests {
                     "rel {rel:?} [{i}]: {} vs {}",
                     q[i].e12,
                     want[i]
+                );
+            }
+        }
+    }
+
+    /// The ε₁ part along a change of the shear rigidity κGA is ∂q/∂(κGA): central
+    /// differences of the f64 Timoshenko element, every release pattern with a bending law.
+    #[test]
+    fn shear_rigidity_part_is_the_derivative_of_the_force() {
+        let (a, b) = ([0.3, -0.2], [1.1, 0.4]);
+        let g = Geometry::new(a, b);
+        let p = [0.05, -0.1, 0.4, -0.2, 0.15, 1.1];
+        let (ea, ei, gas) = (50.0, 2.0, 30.0);
+        for rel in [[false, false], [true, false], [false, true]] {
+            let pd: [HD; 6] = std::array::from_fn(|i| HD::c(p[i]));
+            let q = internal_force(
+                [HD::c(a[0]), HD::c(a[1])],
+                [HD::c(b[0]), HD::c(b[1])],
+                HD::c(ea),
+                HD::c(ei),
+                HD::new(gas, 1.0, 0.0),
+                rel,
+                &pd,
+            );
+            let h = 1e-4;
+            let at =
+                |s: f64| element::force_and_tangent(&g, &Section { ea, ei, gas: s }, rel, &p).0;
+            let (qp, qm) = (at(gas + h), at(gas - h));
+            for i in 0..6 {
+                let want = (qp[i] - qm[i]) / (2.0 * h);
+                assert!(
+                    (q[i].e1 - want).abs() <= 1e-8 * want.abs().max(1e-3),
+                    "rel {rel:?} [{i}]: {} vs {want}",
+                    q[i].e1
                 );
             }
         }

@@ -1,8 +1,9 @@
 //! Exact design sensitivities of converged states and critical loads (issue 16).
 //!
 //! A *design variable* p enters the model through the undeformed node coordinates X(p) and
-//! the rigidities EA(p), EI(p) of the elements; a [`DesignField`] holds their first
-//! derivatives (dX/dp per node, dEA/dp and dEI/dp per element). The residual of a
+//! the rigidities EA(p), EI(p) (and the shear rigidity κGA(p) of Timoshenko elements) of the
+//! elements; a [`DesignField`] holds their first derivatives (dX/dp per node, dEA/dp, dEI/dp
+//! and d(κGA)/dp per element). The residual of a
 //! dead-load equilibrium is R(u, p) = f_int(u, X(p), EA(p), EI(p)) − λF, and:
 //!
 //! * a quantity J(u) of the converged state (a displacement, the compliance) has
@@ -41,6 +42,9 @@ pub struct DesignField {
     pub dea: Vec<f64>,
     /// per element: dEI/dp [N·m² per unit of p]
     pub dei: Vec<f64>,
+    /// per element: d(κGA)/dp [N per unit of p] (only for shear-deformable elements: an
+    /// Euler–Bernoulli element, κGA = ∞, ignores it)
+    pub dga: Vec<f64>,
 }
 
 impl DesignField {
@@ -51,13 +55,17 @@ impl DesignField {
             dx: vec![[0.0; 2]; n_nodes],
             dea: vec![0.0; n_elements],
             dei: vec![0.0; n_elements],
+            dga: vec![0.0; n_elements],
         }
     }
 
     /// Does the field touch element `k` (nodes `nodes`)?
     #[inline]
     pub fn touches(&self, k: usize, nodes: [usize; 2]) -> bool {
-        self.dea[k] != 0.0 || self.dei[k] != 0.0 || nodes.iter().any(|&n| self.dx[n] != [0.0, 0.0])
+        self.dea[k] != 0.0
+            || self.dei[k] != 0.0
+            || self.dga[k] != 0.0
+            || nodes.iter().any(|&n| self.dx[n] != [0.0, 0.0])
     }
 
     /// Checks the field's sizes against a model.
@@ -65,6 +73,7 @@ impl DesignField {
         if self.dx.len() != model.n_nodes()
             || self.dea.len() != model.n_elements()
             || self.dei.len() != model.n_elements()
+            || self.dga.len() != model.n_elements()
         {
             return Err(crate::Error::InvalidInput(format!(
                 "design field {:?} has {} node and {}/{} element entries, the model {} nodes and {} elements",
@@ -82,6 +91,7 @@ impl DesignField {
             .flatten()
             .chain(&self.dea)
             .chain(&self.dei)
+            .chain(&self.dga)
             .any(|v| !v.is_finite())
         {
             return Err(crate::Error::InvalidInput(format!(

@@ -3,7 +3,9 @@
 //! displacement; the compliance by the chain rule), and the load factor of a critical point
 //! (limit point or bifurcation).
 
-use super::actions::{residual_design_derivative, tangent_design_action, tangent_state_action};
+use super::actions::{
+    residual_design_derivative, tangent_action, tangent_design_action, tangent_state_action,
+};
 use super::DesignField;
 use crate::control::continuation::{CriticalKind, CriticalPoint};
 use crate::control::Workspace;
@@ -189,7 +191,21 @@ pub struct CriticalSensitivity {
     /// bifurcation into a limit point (≈ 0 for a change that keeps the bifurcation; where it
     /// is not small the bifurcation load is not differentiable in p). Zero for a limit point.
     pub symmetry_breaking: Vec<f64>,
+    /// the load factor as the path's location reported it (`load_factor` is refined from it
+    /// at a bifurcation, [`refine_bifurcation`]; equal at a limit point)
+    pub located_load_factor: f64,
+    /// was a bifurcation refined ([`refine_bifurcation`] converged within [`MAX_REFINEMENT`]
+    /// of the located load)? false at a limit point, and where the refinement failed: then
+    /// the value and the gradient are those of the located point (its error, up to ~1e-5
+    /// relative, is in both)
+    pub refined: bool,
+    /// Newton steps of the refinement (0 at a limit point)
+    pub refinement_iterations: usize,
 }
+
+/// A refined bifurcation load farther than this (relative) from the located one is not
+/// trusted (the location's own error is ~1e-5 at worst): the located point is used.
+pub const MAX_REFINEMENT: f64 = 1e-3;
 
 /// dλc/dp of the critical point `cp` of the path under reference load `fref` (3n) for each
 /// field.
@@ -203,7 +219,9 @@ pub struct CriticalSensitivity {
 ///   one per branch, the one nearest the φ-component of `tangent_hint`, the traced path's
 ///   du/dλ, else nearest 0), and u_p = y⊥ + βφ (K y⊥ = −∂R/∂p) with β from
 ///   φᵀ(K_u[u_p]u_λ + K_p u_λ) = 0. For a symmetric (pitchfork) bifurcation a = c = 0 and α = 0.
-///   The solves use the factorization at the located point with φ projected out of the
+///   The located point is first refined to the bifurcation itself ([`refine_bifurcation`]:
+///   the location stops with a small but nonzero eigenvalue, a load factor off by up to
+///   ~1e-5 relative); the solves use the factorization there with φ projected out of the
 ///   right-hand side and the result.
 pub fn critical_load_gradient(
     model: &Model,
@@ -232,13 +250,12 @@ pub fn critical_load_gradient(
         return Err(Error::InvalidInput("the critical mode is zero".into()));
     }
     phi.iter_mut().for_each(|v| *v /= norm);
-    let state = &cp.state;
-    let rps: Vec<Vec<f64>> = fields
-        .iter()
-        .map(|f| residual_design_derivative(model, state, f))
-        .collect();
     match cp.kind {
         CriticalKind::Limit => {
+            let rps: Vec<Vec<f64>> = fields
+                .iter()
+                .map(|f| residual_design_derivative(model, &cp.state, f))
+                .collect();
             let phi_f = free_dot(model, &phi, fref);
             if !(phi_f.abs() > 0.0) {
                 return Err(Error::InvalidInput(
@@ -253,43 +270,36 @@ pub fn critical_load_gradient(
                     .map(|rp| free_dot(model, &phi, rp) / phi_f)
                     .collect(),
                 symmetry_breaking: vec![0.0; fields.len()],
+                located_load_factor: cp.load_factor,
+                refined: false,
+                refinement_iterations: 0,
             })
         }
         CriticalKind::Bifurcation => {
+            // the located point carries a location error (its eigenvalue is not exactly 0):
+            // refine it first, so the derivatives are taken at the bifurcation itself
+            // (kept only where it converges near the located load: the location is far more
+            // accurate than MAX_REFINEMENT; elsewhere the located point is used, as reported)
+            let refined = refine_bifurcation(model, fref, cp, &phi, tangent_hint)
+                .ok()
+                .filter(|r| {
+                    (r.load_factor - cp.load_factor).abs() <= MAX_REFINEMENT * cp.load_factor.abs()
+                });
+            let (state, phi, load_factor, iterations) = match &refined {
+                Some(r) => (&r.state, &r.phi, r.load_factor, r.iterations),
+                None => (&cp.state, &phi, cp.load_factor, 0),
+            };
+            let rps: Vec<Vec<f64>> = fields
+                .iter()
+                .map(|f| residual_design_derivative(model, state, f))
+                .collect();
             let mut adj = Adjoint::at_bifurcation(model, state)?;
-            let project = |v: &mut Vec<f64>| {
-                let c = free_dot(model, &phi, v);
-                v.iter_mut().zip(&phi).for_each(|(a, p)| *a -= c * p);
-            };
-            // third-derivative contractions φᵀ K_u[v] w
-            let k3 = |v: &[f64], w: &[f64]| {
-                free_dot(model, &phi, &tangent_state_action(model, state, v, w))
-            };
-            // primary path tangent u' = x⊥ + αφ (λ the parameter), K x⊥ = F: α solves the
-            // bifurcation equation c + 2bα + aα² = 0 (φᵀ of the second path derivative, φᵀF = 0)
-            let mut f_perp = fref.to_vec();
-            project(&mut f_perp);
-            let mut x = adj.solve_global(&f_perp);
-            project(&mut x);
-            let a = k3(&phi, &phi);
-            let b = k3(&x, &phi);
-            let c = k3(&x, &x);
-            let hint = tangent_hint.map(|t| free_dot(model, &phi, t));
-            let alpha = bifurcation_root(a, b, c, hint);
-            let up: Vec<f64> = x.iter().zip(&phi).map(|(xi, p)| xi + alpha * p).collect();
-            let mu_lambda = b + alpha * a;
-            if !(mu_lambda.abs() > 0.0 && mu_lambda.is_finite()) {
-                return Err(Error::Convergence(
-                    "the zero eigenvalue does not change along the path (∂μ/∂λ = 0): the \
-                     bifurcation load has no derivative"
-                        .into(),
-                ));
-            }
+            let t = primary_tangent(&mut adj, fref, phi, tangent_hint)?;
             let mut gradient = Vec::with_capacity(fields.len());
             let mut breaking = Vec::with_capacity(fields.len());
             for (f, rp) in fields.iter().zip(&rps) {
                 let rp_norm = free_dot(model, rp, rp).sqrt();
-                let cphi = free_dot(model, &phi, rp);
+                let cphi = free_dot(model, phi, rp);
                 breaking.push(if rp_norm > 0.0 {
                     cphi.abs() / rp_norm
                 } else {
@@ -298,24 +308,210 @@ pub fn critical_load_gradient(
                 // u_p = y⊥ + βφ at fixed λ on the primary family: K y⊥ = −∂R/∂p, and β from
                 // φᵀ(K_u[u_p] u' + K_p u') = 0 (the mixed λ-p derivative of R, times φ)
                 let mut rhs = rp.clone();
-                project(&mut rhs);
+                project(model, phi, &mut rhs);
                 let mut y = adj.solve_global(&rhs);
                 y.iter_mut().for_each(|v| *v = -*v);
-                project(&mut y);
-                let kp_phi = free_dot(model, &phi, &tangent_design_action(model, state, f, &phi));
-                let kp_up = free_dot(model, &phi, &tangent_design_action(model, state, f, &up));
-                let beta = -(k3(&y, &up) + kp_up) / mu_lambda;
-                let mu_p = kp_phi + k3(&y, &phi) + beta * a;
-                gradient.push(-mu_p / mu_lambda);
+                project(model, phi, &mut y);
+                let kp_phi = free_dot(model, phi, &tangent_design_action(model, state, f, phi));
+                let kp_up = free_dot(model, phi, &tangent_design_action(model, state, f, &t.up));
+                let beta = -(k3(model, state, phi, &y, &t.up) + kp_up) / t.mu_lambda;
+                let mu_p = kp_phi + k3(model, state, phi, &y, phi) + beta * t.a;
+                gradient.push(-mu_p / t.mu_lambda);
             }
             Ok(CriticalSensitivity {
                 kind: cp.kind,
-                load_factor: cp.load_factor,
+                load_factor,
                 gradient,
                 symmetry_breaking: breaking,
+                located_load_factor: cp.load_factor,
+                refined: refined.is_some(),
+                refinement_iterations: iterations,
             })
         }
     }
+}
+
+/// v ← v − (φᵀv) φ over the free dofs (φ unit).
+fn project(model: &Model, phi: &[f64], v: &mut [f64]) {
+    let c = free_dot(model, phi, v);
+    v.iter_mut().zip(phi).for_each(|(a, p)| *a -= c * p);
+}
+
+/// The third-derivative contraction φᵀ (∂K/∂u[v]) w at `state`.
+fn k3(model: &Model, state: &[f64], phi: &[f64], v: &[f64], w: &[f64]) -> f64 {
+    free_dot(model, phi, &tangent_state_action(model, state, v, w))
+}
+
+/// The primary path's tangent at a bifurcation (`adj` factorized there, φ its unit mode).
+struct PrimaryTangent {
+    /// du/dλ = x⊥ + αφ (3n)
+    up: Vec<f64>,
+    /// φᵀ K_u[φ] φ
+    a: f64,
+    /// ∂μ/∂λ = φᵀ K_u[u'] φ
+    mu_lambda: f64,
+}
+
+/// u' = x⊥ + αφ with K x⊥ = F in the complement of φ and α the root of the bifurcation
+/// equation c + 2bα + aα² = 0 (φᵀ of the second path derivative, φᵀF = 0) nearest the
+/// φ-component of `tangent_hint` (else nearest 0); see [`critical_load_gradient`].
+fn primary_tangent(
+    adj: &mut Adjoint,
+    fref: &[f64],
+    phi: &[f64],
+    tangent_hint: Option<&[f64]>,
+) -> Result<PrimaryTangent> {
+    let model = adj.model();
+    let state = adj.state().to_vec();
+    let mut f_perp = fref.to_vec();
+    project(model, phi, &mut f_perp);
+    let mut x = adj.solve_global(&f_perp);
+    project(model, phi, &mut x);
+    let a = k3(model, &state, phi, phi, phi);
+    let b = k3(model, &state, phi, &x, phi);
+    let c = k3(model, &state, phi, &x, &x);
+    let hint = tangent_hint.map(|t| free_dot(model, phi, t));
+    let alpha = bifurcation_root(a, b, c, hint);
+    let up: Vec<f64> = x.iter().zip(phi).map(|(xi, p)| xi + alpha * p).collect();
+    let mu_lambda = b + alpha * a;
+    if !(mu_lambda.abs() > 0.0 && mu_lambda.is_finite()) {
+        return Err(Error::Convergence(
+            "the zero eigenvalue does not change along the path (∂μ/∂λ = 0): the \
+             bifurcation load has no derivative"
+                .into(),
+        ));
+    }
+    Ok(PrimaryTangent { up, a, mu_lambda })
+}
+
+/// A bifurcation refined from its located point.
+#[derive(Clone, Debug)]
+pub struct RefinedBifurcation {
+    pub load_factor: f64,
+    /// the equilibrium state (3n) at `load_factor`
+    pub state: Vec<f64>,
+    /// the critical mode (3n, unit over the free dofs, zero elsewhere)
+    pub phi: Vec<f64>,
+    /// φᵀKφ at the refined state (element-wise, the accuracy of the Rayleigh quotient)
+    pub eigenvalue: f64,
+    /// Newton steps taken
+    pub iterations: usize,
+}
+
+/// Newton on the equations of a bifurcation of the primary path, R(u, λ) = 0 and μ(u) = 0
+/// (μ the eigenvalue of K closest to zero), from a located point whose eigenvalue is small but
+/// not zero (the location stops on the λ-bracket, or where its corrector fails next to the
+/// near-null mode). Each step: the mode by inverse iteration with the factorization of the
+/// current state, μ = φᵀKφ, λ ← λ − μ/μ_λ (μ_λ from [`primary_tangent`]), the state
+/// predicted along u' = du/dλ, then corrected by Newton at fixed λ with φ projected out of
+/// right-hand sides and corrections (which keeps it on the primary path: a pitchfork's φᵀR is
+/// zero by symmetry, round-off aside). Quadratic convergence; a located point 1e-5 off in λ is
+/// at round-off after two steps. `phi0`: the located mode (3n, unit over the free dofs).
+///
+/// Errors: [`Error::Convergence`] when the steps do not shrink to round-off in 8 iterations
+/// or an equilibrium correction does not converge.
+pub fn refine_bifurcation(
+    model: &Model,
+    fref: &[f64],
+    cp: &CriticalPoint,
+    phi0: &[f64],
+    tangent_hint: Option<&[f64]>,
+) -> Result<RefinedBifurcation> {
+    let mut state = cp.state.clone();
+    let mut lam = cp.load_factor;
+    let mut phi = phi0.to_vec();
+    let fref_norm = free_dot(model, fref, fref).sqrt();
+    let unit = |v: &mut Vec<f64>, like: &[f64]| -> Result<()> {
+        let n = free_dot(model, v, v).sqrt();
+        if !(n > 0.0 && n.is_finite()) {
+            return Err(Error::Convergence(
+                "the critical mode vanished while refining the bifurcation".into(),
+            ));
+        }
+        let s = if free_dot(model, v, like) < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        v.iter_mut().for_each(|x| *x *= s / n);
+        Ok(())
+    };
+    let mut last_step = f64::INFINITY;
+    for it in 0..8 {
+        let mut adj = Adjoint::at_bifurcation(model, &state)?;
+        for _ in 0..2 {
+            let mut y = adj.solve_global(&phi);
+            unit(&mut y, &phi)?;
+            phi = y;
+        }
+        let mu = free_dot(model, &phi, &tangent_action(model, &state, &phi));
+        let t = primary_tangent(&mut adj, fref, &phi, tangent_hint)?;
+        let dl = -mu / t.mu_lambda;
+        // round-off of λ: the eigenvalue's own floor ε·‖K‖ over the slope is far below this
+        if dl.abs() <= 1e-14 * lam.abs().max(1e-300) || (it > 0 && dl.abs() >= last_step) {
+            if dl.abs() > 1e-9 * lam.abs() {
+                return Err(Error::Convergence(format!(
+                    "refining the bifurcation at λ = {lam:e}: the Newton steps stopped shrinking \
+                     at {dl:e}"
+                )));
+            }
+            return Ok(RefinedBifurcation {
+                load_factor: lam,
+                state,
+                phi,
+                eigenvalue: mu,
+                iterations: it,
+            });
+        }
+        last_step = dl.abs();
+        lam += dl;
+        for (s, u) in state.iter_mut().zip(&t.up) {
+            *s += dl * u;
+        }
+        model.complete_state(&mut state);
+        correct_at_fixed_load(model, fref, fref_norm, lam, &phi, &mut state)?;
+    }
+    Err(Error::Convergence(format!(
+        "refining the bifurcation at λ = {lam:e}: no convergence in 8 Newton steps"
+    )))
+}
+
+/// Newton at fixed load factor with the mode φ projected out (see [`refine_bifurcation`]),
+/// to a relative residual of 1e-12 (or the float64 floor of the internal force).
+fn correct_at_fixed_load(
+    model: &Model,
+    fref: &[f64],
+    fref_norm: f64,
+    lam: f64,
+    phi: &[f64],
+    state: &mut [f64],
+) -> Result<()> {
+    for _ in 0..10 {
+        // the factorization of the state; its assembly gives the internal force
+        let mut adj = Adjoint::at_bifurcation(model, state)?;
+        let mut r: Vec<f64> = adj
+            .ws
+            .fint
+            .iter()
+            .zip(fref)
+            .map(|(f, p)| f - lam * p)
+            .collect();
+        let norm = free_dot(model, &r, &r).sqrt();
+        let floor = adj.ws.residual_floor(lam, fref_norm);
+        if norm <= 1e-12 * (lam.abs() * fref_norm) || norm <= floor {
+            return Ok(());
+        }
+        project(model, phi, &mut r);
+        let mut d = adj.solve_global(&r);
+        project(model, phi, &mut d);
+        for (s, v) in state.iter_mut().zip(&d) {
+            *s -= v;
+        }
+        model.complete_state(state);
+    }
+    Err(Error::Convergence(format!(
+        "refining the bifurcation: the equilibrium at λ = {lam:e} did not converge"
+    )))
 }
 
 /// The root α of c + 2bα + aα² = 0 of the primary path: the one nearest `hint` (the traced
