@@ -228,5 +228,18 @@ def finray_design_evaluate(
     (nv,), "displacement" (3,) and "displacement_jacobian" (3, nv), "volume" [m^3] and its
     gradient, "critical": per junction of ``critical_nodes`` a dict (found, force [N],
     kind, gradient (nv,), symmetry_breaking (nv,), self_contact: None or a dict (force [N],
-    gradient (nv,), kind "members"/"below-base") when members touch before the critical point), "nodes" (n, 2) [m], "width" [m], and the times [s] "time_solve",
-    "time_adjoint", "time_critical"; see finray_rs.gradient_opt."""
+    gradient (nv,), kind "members"/"below-base") when members touch before the critical point;
+    at a bifurcation also located_force, refined, refinement_iterations), "nodes" (n, 2) [m],
+    "width" [m], and the times [s] "time_solve", "time_adjoint" (of which
+    "time_adjoint_factorization"), "time_critical"; see finray_rs.gradient_opt."""
+
+def model_design_evaluate(
+    model: Model, names: list[str], dx: NDArray[np.float64], dea: NDArray[np.float64],
+    dei: NDArray[np.float64], dga: NDArray[np.float64], load: NDArray[np.float64],
+    node: int | None = None, critical: bool = False, max_load_factor: float = 100.0,
+    watch: tuple[int, float] | None = None, critical_tol: float = 1e-12,
+) -> dict[str, Any]:
+    """Design sensitivities of any model for the design fields dx (nv, n, 2), dea, dei, dga
+    (nv, m) under the dead ``load`` (n, 3): "displacement" (3,) of ``node`` and its
+    "displacement_jacobian" (3, nv); with ``critical`` the first critical point's dict
+    (found, force, located_force, kind, gradient (nv,), refined); see finray_rs.joint_design."""

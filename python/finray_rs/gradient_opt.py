@@ -365,19 +365,22 @@ def _scipy_minimize():
 
 def optimize_design(problem: DesignProblem, *, starts: int = 3, seed: int = 0, maxiter: int = 30,
                     ftol: float = 1e-7, evaluator: DesignEvaluator | None = None,
-                    first_start: int = 0) -> list[RunResult]:
+                    first_start: int = 0, z0=None) -> list[RunResult]:
     """SLSQP from ``starts`` points (the centre of the box, then seeded uniform random points;
-    ``first_start`` skips the first ones) for one discrete choice; returns one
-    :class:`RunResult` per start."""
+    ``first_start`` skips the first ones; ``z0``: one given scaled start instead) for one
+    discrete choice; returns one :class:`RunResult` per start."""
     minimize = _scipy_minimize()
     starts = integer("starts", starts, minimum=1, maximum=100)
     ev = evaluator or DesignEvaluator(problem)
     nv = len(problem.variables)
     rng = np.random.default_rng(seed)
     z0s = [np.full(nv, 0.5)] + [rng.uniform(0.05, 0.95, nv) for _ in range(starts - 1)]
+    if z0 is not None:
+        z0s = [np.clip(np.asarray(z0, float), 0.0, 1.0)]
+        first_start = 0
     runs = []
-    for z0 in z0s[first_start:]:
-        runs.append(_run(ev, z0, minimize, maxiter, ftol))
+    for z in z0s[first_start:]:
+        runs.append(_run(ev, z, minimize, maxiter, ftol))
     return runs
 
 
@@ -480,6 +483,7 @@ def optimize_gradient(
     maxiter: int = 30,
     seed: int = 0,
     refine_within: float | None = 0.25,
+    screen_iter: int | None = 6,
     executor=None,
     progress: Callable[[int], None] | None = None,
 ) -> GradientOptimizeResult:
@@ -488,10 +492,19 @@ def optimize_gradient(
     continuous ``variables`` for every (k, connection) of ``ks`` × ``connections`` (see the
     module for the vocabulary).
 
-    Every discrete choice is first run from the centre of the box; the other ``starts`` − 1
-    starts are run for the choices whose best feasible compliance is at least
-    (1 − ``refine_within``) times the best of all (None: for every choice). ``executor``: an
-    optional ``concurrent.futures.Executor`` running the discrete choices in parallel."""
+    The designs solved go where they can change the answer (a race of the discrete choices):
+
+    1. every discrete choice is run from the centre of its box for ``screen_iter``
+       iterations (None: the whole ``maxiter``);
+    2. a choice that has not converged continues from where it stopped, for the rest of
+       ``maxiter``, only if its best feasible compliance is at least (1 − ``refine_within``)
+       times the best of all (None: every choice continues);
+    3. the other ``starts`` − 1 starts are run for the choices within ``refine_within`` of
+       the best.
+
+    A choice dropped in 2. is reported with its screening run (its message says "Iteration
+    limit"). ``executor``: an optional ``concurrent.futures.Executor`` running the discrete
+    choices in parallel."""
     min_allowable = number("min_allowable [N]", min_allowable, positive=True)
     ks = [integer("k", k, minimum=1, maximum=50) for k in ks]
     if not ks or not connections:
@@ -523,16 +536,30 @@ def optimize_gradient(
                     progress(count[0])
         return outs
 
-    outs = run_all([(j, 1, seed, maxiter, 0) for j in jobs])
-    if starts > 1:
-        def best_of(runs):
-            ok = [r.compliance for r in runs if r.feasible]
-            return max(ok) if ok else -math.inf
+    def best_of(runs):
+        ok = [r.compliance for r in runs if r.feasible]
+        return max(ok) if ok else -math.inf
 
+    def promising(runs, incumbent):
+        return refine_within is None or best_of(runs) >= (1.0 - refine_within) * incumbent
+
+    # 1. every choice from the centre of its box for `screen_iter` iterations
+    screen = maxiter if screen_iter is None else min(screen_iter, maxiter)
+    outs = run_all([(j, 1, seed, screen, 0, None) for j in jobs])
+    # 2. the choices that did not converge and are within `refine_within` of the best go on
+    #    from where they stopped (the rest of the iteration budget)
+    if screen < maxiter:
         incumbent = max(best_of(o[0]) for o in outs)
-        more = [j for j, o in zip(jobs, outs)
-                if refine_within is None or best_of(o[0]) >= (1.0 - refine_within) * incumbent]
-        outs += run_all([(j, starts, seed, maxiter, 1) for j in more])
+        go = [i for i, o in enumerate(outs)
+              if promising(o[0], incumbent) and not o[0][0].success and o[0][0].message.startswith("Iteration limit")]
+        cont = run_all([(jobs[i], 1, seed, maxiter - screen, 0, outs[i][3]) for i in go])
+        for i, o in zip(go, cont):
+            outs[i] = (_merge(outs[i][0][0], o[0][0]), outs[i][1] + o[1], outs[i][2] + o[2], o[3])
+    # 3. more starts for the choices within `refine_within` of the best
+    if starts > 1:
+        incumbent = max(best_of(o[0]) for o in outs)
+        more = [j for j, o in zip(jobs, outs) if promising(o[0], incumbent)]
+        outs += run_all([(j, starts, seed, maxiter, 1, None) for j in more])
     runs = [r for o in outs for r in o[0]]
     feasible = [r for r in runs if r.feasible]
     best = max(feasible, key=lambda r: r.compliance) if feasible else None
@@ -541,10 +568,21 @@ def optimize_gradient(
 
 
 def _job(item):
-    kwargs, starts, seed, maxiter, first = item
+    kwargs, starts, seed, maxiter, first, z0 = item
     ev = DesignEvaluator(DesignProblem(**kwargs))
-    runs = optimize_design(ev.p, starts=starts, seed=seed, maxiter=maxiter, evaluator=ev, first_start=first)
-    return runs, ev.forward_solves, ev.traces
+    runs = optimize_design(ev.p, starts=starts, seed=seed, maxiter=maxiter, evaluator=ev, first_start=first, z0=z0)
+    z_end = (runs[-1].x - ev.lo) / (ev.hi - ev.lo)
+    return runs, ev.forward_solves, ev.traces, z_end
+
+
+def _merge(first: RunResult, then: RunResult) -> RunResult:
+    """One run continued from where ``first`` stopped (``then`` started at its end point):
+    ``then``'s result with the whole history, iterations and evaluations."""
+    import dataclasses
+
+    return dataclasses.replace(then, start=first.start, history=first.history + then.history[1:],
+                               iterations=first.iterations + then.iterations,
+                               evaluations=first.evaluations + then.evaluations)
 
 
 def pareto_front_eps(problem: DesignProblem, bounds: Sequence[float], *, starts: int = 2,

@@ -174,14 +174,14 @@ fn finray_design_evaluate<'py>(
         (f64, Vec<f64>),
         Option<([f64; 3], Vec<[f64; 3]>, f64, Vec<f64>)>,
         Vec<Crit>,
-        [f64; 3],
+        [f64; 4],
     );
     let run = || -> Result<Out, Error> {
         let mesh = design.mesh(&v)?;
         let model = Model::new(mesh.model_spec())?;
         let fields = design.fields(&v, &vars)?;
         let vol = volume(&model, &mesh.e, &fields);
-        let mut times = [0.0; 3];
+        let mut times = [0.0; 4];
         let load = |i: usize, f: f64| {
             let mut r = vec![0.0; model.n_dofs()];
             r[3 * mesh.contact_junctions[i]] = f;
@@ -193,6 +193,7 @@ fn finray_design_evaluate<'py>(
             times[0] = t.elapsed().as_secs_f64();
             let t = Instant::now();
             let mut adj = Adjoint::new(&model, &state)?;
+            times[3] = t.elapsed().as_secs_f64();
             let ns = node_sensitivity(&mut adj, mesh.contact_junctions[load_node], &fields)?;
             let (mag, g) = ns.magnitude();
             times[1] = t.elapsed().as_secs_f64();
@@ -350,6 +351,7 @@ fn finray_design_evaluate<'py>(
     out.set_item("critical", list)?;
     out.set_item("time_solve", times[0])?;
     out.set_item("time_adjoint", times[1])?;
+    out.set_item("time_adjoint_factorization", times[3])?;
     out.set_item("time_critical", times[2])?;
     Ok(out)
 }

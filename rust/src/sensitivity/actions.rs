@@ -5,6 +5,7 @@
 
 use super::dual::HD;
 use super::element::internal_force;
+use super::vdual::VD;
 use super::DesignField;
 use crate::model::Model;
 
@@ -57,6 +58,60 @@ pub fn residual_design_derivative(model: &Model, state: &[f64], d: &DesignField)
     out
 }
 
+/// Design fields evaluated together in one pass of the element force (`VD<LANES>`).
+const LANES: usize = 8;
+
+/// ∂R/∂p (3n each) at `state` for every field of `fields`: the same vectors as
+/// [`residual_design_derivative`] field by field, in one evaluation of each touched element
+/// per group of [`LANES`] fields over the N-direction dual [`VD`] (the element's value part is
+/// computed once per group instead of once per field).
+pub fn residual_design_derivatives(
+    model: &Model,
+    state: &[f64],
+    fields: &[DesignField],
+) -> Vec<Vec<f64>> {
+    let mut out = vec![vec![0.0; model.n_dofs()]; fields.len()];
+    let x = model.nodes();
+    for (group, outs) in fields.chunks(LANES).zip(out.chunks_mut(LANES)) {
+        for (k, el) in model.elements().iter().enumerate() {
+            if !group.iter().any(|f| f.touches(k, el.nodes)) {
+                continue;
+            }
+            let [a, b] = el.nodes;
+            let lane = |g: &dyn Fn(&DesignField) -> f64| -> [f64; LANES] {
+                std::array::from_fn(|i| group.get(i).map_or(0.0, g))
+            };
+            let coord = |n: usize, c: usize| VD {
+                re: x[n][c],
+                d: lane(&|f| f.dx[n][c]),
+            };
+            let x1 = [coord(a, 0), coord(a, 1)];
+            let x2 = [coord(b, 0), coord(b, 1)];
+            let ea = VD {
+                re: el.section.ea,
+                d: lane(&|f| f.dea[k]),
+            };
+            let ei = VD {
+                re: el.section.ei,
+                d: lane(&|f| f.dei[k]),
+            };
+            let gas = VD {
+                re: el.section.gas,
+                d: lane(&|f| f.dga[k]),
+            };
+            let dofs = [3 * a, 3 * a + 1, 3 * a + 2, 3 * b, 3 * b + 1, 3 * b + 2];
+            let p: [VD<LANES>; 6] = std::array::from_fn(|i| VD::constant(state[dofs[i]]));
+            let q = internal_force(x1, x2, ea, ei, gas, el.releases, &p);
+            for (i, o) in outs.iter_mut().enumerate() {
+                for (j, &g) in dofs.iter().enumerate() {
+                    o[g] += q[j].d[i];
+                }
+            }
+        }
+    }
+    out
+}
+
 /// K(u)·φ (3n) at `state`, `phi` a global direction (zero at fixed dofs).
 pub fn tangent_action(model: &Model, state: &[f64], phi: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; model.n_dofs()];
@@ -92,4 +147,49 @@ pub fn tangent_state_action(model: &Model, state: &[f64], v: &[f64], phi: &[f64]
         scatter(model, k, &q, |h| h.e12, &mut out);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::finray::{Connection, FinRayParams};
+    use crate::sensitivity::finray_design::FinRayDesign;
+
+    /// The grouped VD evaluation equals the hyper-dual one field by field (all variables of
+    /// a simple-connected finger, more than one group), at a deformed state.
+    #[test]
+    fn grouped_design_derivatives_equal_the_hyper_dual_ones() {
+        let p = FinRayParams {
+            n_crossbeams: 4,
+            connection: Connection::Simple,
+            top_angle: Some(0.5),
+            elems_per_segment: 3,
+            ..FinRayParams::default()
+        };
+        let d = FinRayDesign::new(&p).unwrap();
+        let v = d.initial_values();
+        let model = d.model(&v).unwrap();
+        let mut fields = d.fields(&v, &d.all_variables()).unwrap();
+        assert!(fields.len() > LANES);
+        fields[0]
+            .dga
+            .iter_mut()
+            .enumerate()
+            .for_each(|(k, g)| *g = k as f64);
+        let state: Vec<f64> = (0..model.n_dofs())
+            .map(|g| 1e-3 * ((g as f64 * 0.618).fract() - 0.5))
+            .collect();
+        let all = residual_design_derivatives(&model, &state, &fields);
+        for (f, got) in fields.iter().zip(&all) {
+            let want = residual_design_derivative(&model, &state, f);
+            let big = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (a, b) in got.iter().zip(&want) {
+                assert!(
+                    (a - b).abs() <= 1e-13 * big.max(1e-300),
+                    "{}: {a} vs {b}",
+                    f.name
+                );
+            }
+        }
+    }
 }

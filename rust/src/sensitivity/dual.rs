@@ -125,6 +125,64 @@ impl HD {
     }
 }
 
+/// The operations the element's internal force ([`super::element::internal_force`]) needs of
+/// its number type: implemented by the hyper-dual [`HD`] and the N-direction dual
+/// [`super::vdual::VD`].
+pub trait Scalar:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Mul<f64, Output = Self>
+    + Add<f64, Output = Self>
+{
+    /// A constant.
+    fn c(re: f64) -> Self;
+    /// The value part.
+    fn re(&self) -> f64;
+    fn sin(self) -> Self;
+    fn cos(self) -> Self;
+    /// `atan2(self, x)` (self = y).
+    fn atan2(self, x: Self) -> Self;
+    /// `√(self² + o²)`.
+    fn hypot(self, o: Self) -> Self;
+    /// `1 / self`.
+    fn recip(self) -> Self;
+}
+
+impl Scalar for HD {
+    #[inline]
+    fn c(re: f64) -> Self {
+        HD::c(re)
+    }
+    #[inline]
+    fn re(&self) -> f64 {
+        self.re
+    }
+    #[inline]
+    fn sin(self) -> Self {
+        HD::sin(self)
+    }
+    #[inline]
+    fn cos(self) -> Self {
+        HD::cos(self)
+    }
+    #[inline]
+    fn atan2(self, x: Self) -> Self {
+        HD::atan2(self, x)
+    }
+    #[inline]
+    fn hypot(self, o: Self) -> Self {
+        HD::hypot(self, o)
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        HD::recip(self)
+    }
+}
+
 impl Add for HD {
     type Output = Self;
     #[inline]

@@ -5,20 +5,22 @@
 //! releases, the Timoshenko bending law with a constant κGA), so the value part equals
 //! `element::internal_force` to round-off (tested) and the derivative parts are exact.
 
+use super::dual::Scalar;
+#[cfg(test)]
 use super::dual::HD;
 use crate::element::Releases;
 
 /// Local bending matrix `C_b` (eq. 8, releases condensed) with shear parameter `phi`.
 #[inline]
-fn bending_matrix(ei: HD, l0: HD, phi: HD, releases: Releases) -> [[HD; 2]; 2] {
-    let z = HD::c(0.0);
-    let one = HD::c(1.0);
+fn bending_matrix<T: Scalar>(ei: T, l0: T, phi: T, releases: Releases) -> [[T; 2]; 2] {
+    let z = T::c(0.0);
+    let one = T::c(1.0);
     let k = ei / (l0 * (one + phi));
     let kc = ei * 12.0 / (l0 * (phi + 4.0));
     match releases {
         [false, false] => [
-            [(phi + 4.0) * k, (HD::c(2.0) - phi) * k],
-            [(HD::c(2.0) - phi) * k, (phi + 4.0) * k],
+            [(phi + 4.0) * k, (T::c(2.0) - phi) * k],
+            [(T::c(2.0) - phi) * k, (phi + 4.0) * k],
         ],
         [true, false] => [[z, z], [z, kc]],
         [false, true] => [[kc, z], [z, z]],
@@ -27,7 +29,7 @@ fn bending_matrix(ei: HD, l0: HD, phi: HD, releases: Releases) -> [[HD; 2]; 2] {
 }
 
 #[inline]
-fn local_rotation(theta: HD, cos_alpha: HD, sin_alpha: HD) -> HD {
+fn local_rotation<T: Scalar>(theta: T, cos_alpha: T, sin_alpha: T) -> T {
     let (st, ct) = (theta.sin(), theta.cos());
     (st * cos_alpha - ct * sin_alpha).atan2(ct * cos_alpha + st * sin_alpha)
 }
@@ -35,15 +37,15 @@ fn local_rotation(theta: HD, cos_alpha: HD, sin_alpha: HD) -> HD {
 /// Global internal force `q = Bᵀ q_l` (eq. 15) of an element from node 1 at `x1` to node 2 at
 /// `x2` (undeformed, m), axial and bending rigidity `ea` [N], `ei` [N·m²], shear rigidity
 /// `gas` [N] (value ∞: Euler–Bernoulli, whose derivative parts are ignored), releases, and dofs `p = [u1, w1, θ1, u2, w2, θ2]`.
-pub fn internal_force(
-    x1: [HD; 2],
-    x2: [HD; 2],
-    ea: HD,
-    ei: HD,
-    gas: HD,
+pub fn internal_force<T: Scalar>(
+    x1: [T; 2],
+    x2: [T; 2],
+    ea: T,
+    ei: T,
+    gas: T,
     releases: Releases,
-    p: &[HD; 6],
-) -> [HD; 6] {
+    p: &[T; 6],
+) -> [T; 6] {
     let dx0 = x2[0] - x1[0];
     let dy0 = x2[1] - x1[1];
     let l0 = dx0.hypot(dy0);
@@ -62,16 +64,16 @@ pub fn internal_force(
         local_rotation(p[2], cos_alpha, sin_alpha),
         local_rotation(p[5], cos_alpha, sin_alpha),
     ];
-    let phi = if gas.re.is_finite() {
+    let phi = if gas.re().is_finite() {
         ei * 12.0 / (l0 * l0 * gas)
     } else {
-        HD::c(0.0)
+        T::c(0.0)
     };
-    let ratio = (HD::c(2.0) - phi) / (phi + 4.0);
+    let ratio = (T::c(2.0) - phi) / (phi + 4.0);
     match releases {
         [true, false] => theta_l[0] = -(ratio * theta_l[1]),
         [false, true] => theta_l[1] = -(ratio * theta_l[0]),
-        [true, true] => theta_l = [HD::c(0.0), HD::c(0.0)],
+        [true, true] => theta_l = [T::c(0.0), T::c(0.0)],
         [false, false] => {}
     }
     let cb = bending_matrix(ei, l0, phi, releases);

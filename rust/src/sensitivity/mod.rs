@@ -30,6 +30,7 @@ pub mod element;
 pub mod finray_design;
 pub mod quantities;
 pub mod selfcontact;
+pub mod vdual;
 
 /// First derivatives of the model's inputs with respect to one design variable.
 #[derive(Clone, Debug, PartialEq)]

@@ -4,7 +4,7 @@
 //! (limit point or bifurcation).
 
 use super::actions::{
-    residual_design_derivative, tangent_action, tangent_design_action, tangent_state_action,
+    residual_design_derivatives, tangent_action, tangent_design_action, tangent_state_action,
 };
 use super::DesignField;
 use crate::control::continuation::{CriticalKind, CriticalPoint};
@@ -89,10 +89,7 @@ impl<'m> Adjoint<'m> {
 
     /// ∂R/∂p (3n) at the state for each field: compute once, reuse for every quantity.
     pub fn design_derivatives(&self, fields: &[DesignField]) -> Vec<Vec<f64>> {
-        fields
-            .iter()
-            .map(|f| residual_design_derivative(self.ws.model, &self.state, f))
-            .collect()
+        residual_design_derivatives(self.ws.model, &self.state, fields)
     }
 
     /// [`Adjoint::functional_gradient`] with ∂R/∂p already computed
@@ -252,10 +249,7 @@ pub fn critical_load_gradient(
     phi.iter_mut().for_each(|v| *v /= norm);
     match cp.kind {
         CriticalKind::Limit => {
-            let rps: Vec<Vec<f64>> = fields
-                .iter()
-                .map(|f| residual_design_derivative(model, &cp.state, f))
-                .collect();
+            let rps = residual_design_derivatives(model, &cp.state, fields);
             let phi_f = free_dot(model, &phi, fref);
             if !(phi_f.abs() > 0.0) {
                 return Err(Error::InvalidInput(
@@ -289,10 +283,7 @@ pub fn critical_load_gradient(
                 Some(r) => (&r.state, &r.phi, r.load_factor, r.iterations),
                 None => (&cp.state, &phi, cp.load_factor, 0),
             };
-            let rps: Vec<Vec<f64>> = fields
-                .iter()
-                .map(|f| residual_design_derivative(model, state, f))
-                .collect();
+            let rps = residual_design_derivatives(model, state, fields);
             let mut adj = Adjoint::at_bifurcation(model, state)?;
             let t = primary_tangent(&mut adj, fref, phi, tangent_hint)?;
             let mut gradient = Vec::with_capacity(fields.len());

@@ -16,7 +16,7 @@
 //! where the closest pair or the closest feature (an end or the interior of a segment)
 //! changes, λs has one-sided derivatives only.
 
-use super::actions::residual_design_derivative;
+use super::actions::residual_design_derivatives;
 use super::quantities::{free_dot, tight_newton, Adjoint};
 use super::DesignField;
 use crate::contact::selfcheck::candidate_pairs;
@@ -230,10 +230,8 @@ pub fn self_contact_load(
     let state = adj.state().to_vec();
     let gradient = fields
         .iter()
-        .map(|f| {
-            let rp = residual_design_derivative(model, &state, f);
-            -(gap_dp(model, &g, f) - free_dot(model, &psi, &rp)) / slope
-        })
+        .zip(residual_design_derivatives(model, &state, fields))
+        .map(|(f, rp)| -(gap_dp(model, &g, f) - free_dot(model, &psi, &rp)) / slope)
         .collect();
     Ok(SelfContactSensitivity {
         load_factor: lam,
