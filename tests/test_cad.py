@@ -499,3 +499,68 @@ def test_drawing_errors_are_named(tmp_path):
         cad.model_from_dxf(tmp_path / "ok.dxf", 0.001, supports={"FIX": "glued"})
     with pytest.raises(fr.ModelError, match=r"thickness\['RIBS'\] must be a positive number"):
         cad.model_from_dxf(tmp_path / "ok.dxf", {"SIDES": 0.001, "RIBS": -1.0})
+
+
+# --- a model from an SVG -------------------------------------------------------------------------
+
+def draw_finray_svg(path, finger, *, extra="", rib_path=None, transform=False):
+    """The centerlines of ``finger`` as an SVG in mm, (x, -y): both sides one polyline
+    C0 -> T -> B0 in the group "sides", each rib a path with a relative line-to in the group
+    "ribs", clamps as circles in the group CLAMPED."""
+    X = finger.nodes * 1e3 * np.array([1.0, -1.0])
+    c, b = finger.contact_junctions, finger.back_junctions
+    sides = " ".join(f"{X[k, 0]:.12f},{X[k, 1]:.12f}" for k in (c[0], finger.tip, b[0]))
+    ribs = "".join(
+        f'<path id="rib{j}" d="{rib_path or "M"} {X[c[j], 0]:.12f} {X[c[j], 1]:.12f} '
+        f'l {X[b[j], 0] - X[c[j], 0]:.12f},{X[b[j], 1] - X[c[j], 1]:.12f}"/>'
+        for j in range(1, finger.n_crossbeams + 1))
+    clamps = "".join(f'<circle cx="{X[k, 0]:.12f}" cy="{X[k, 1]:.12f}" r="0.5"/>' for k in (c[0], b[0]))
+    t = ' transform="translate(1,0)"' if transform else ""
+    path.write_text('<svg xmlns="http://www.w3.org/2000/svg" '
+                    'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape">'
+                    f'<g inkscape:label="sides" id="layer1"{t}><polyline points="{sides}"/></g>'
+                    f'<g id="ribs">{ribs}</g><g id="CLAMPED">{clamps}</g>'
+                    f'<text x="0" y="0">Fin-Ray</text>{extra}</svg>')
+    return path
+
+
+def test_a_finray_drawn_as_svg_is_the_parametric_finray(tmp_path):
+    finger = fr.FinRay(elems_per_segment=4, h={"contact": 0.001, "back": 0.001, "ribs": 0.0008})
+    path = draw_finray_svg(tmp_path / "drawn.svg", finger)
+    frame = cad.model_from_svg(path, {"sides": 0.001, "ribs": 0.0008}, elems_per_segment=4)
+    assert frame.model.n_elements == finger.model.n_elements and len(frame.nodes) == len(finger.nodes)
+    c2 = finger.nodes[finger.node(2)]
+    np.testing.assert_allclose(c2_displacement(frame, c2), c2_displacement(finger, c2), rtol=1e-9, atol=1e-15)
+
+
+def test_an_exported_svg_reads_back_as_its_model(tmp_path):
+    f = fr.FinRay(n_crossbeams=3, elems_per_segment=2, h={"contact": 0.0012, "back": 0.001, "ribs": 0.0008})
+    frame = cad.model_from_svg(cad.to_svg(f, tmp_path / "f.svg"), elems_per_segment=1)
+    assert frame.model.n_elements == f.model.n_elements and frame.model.n_free_dofs == f.model.n_free_dofs
+    # every node of the model is a node of the frame to 1e-9 m (the file's 1e-9 mm digits)
+    d = np.linalg.norm(frame.nodes[:, None, :] - f.nodes[None, :, :], axis=2).min(axis=0)
+    assert d.max() <= 1e-9
+    np.testing.assert_allclose(sorted(frame.thickness), sorted(np.sqrt(12 * f.I / f.A)), rtol=1e-9)
+    xy = f.nodes[f.node(2)]
+    np.testing.assert_allclose(c2_displacement(frame, xy), c2_displacement(f, xy), rtol=1e-7, atol=1e-15)
+
+
+def test_svg_drawings_that_are_no_frame_are_named_errors(tmp_path):
+    finger = fr.FinRay(elems_per_segment=2)
+    h = {"sides": 0.001, "ribs": 0.001}
+    with pytest.raises(cad.DrawingError, match="curve or arc"):
+        p = draw_finray_svg(tmp_path / "c.svg", finger, extra='<g id="ribs2"><path d="M 0 0 C 1 1 2 2 3 3"/></g>')
+        cad.model_from_svg(p, {**h, "ribs2": 0.001})
+    with pytest.raises(cad.DrawingError, match="transform"):
+        cad.model_from_svg(draw_finray_svg(tmp_path / "t.svg", finger, transform=True), h)
+    with pytest.raises(cad.DrawingError, match="not a readable SVG"):
+        (tmp_path / "bad.svg").write_text("<svg")
+        cad.model_from_svg(tmp_path / "bad.svg", h)
+    with pytest.raises(cad.DrawingError, match="no CENTERLINE"):
+        cad.model_from_svg(draw_finray_svg(tmp_path / "n.svg", finger))
+    with pytest.raises(cad.DrawingError, match="no supports"):
+        p = draw_finray_svg(tmp_path / "s.svg", finger)
+        p.write_text(p.read_text().replace('id="CLAMPED"', 'id="NOTES"'))
+        cad.model_from_svg(p, h)
+    with pytest.raises(fr.ModelError, match="unit"):
+        cad.model_from_svg(draw_finray_svg(tmp_path / "u.svg", finger), h, unit="pt")

@@ -39,7 +39,7 @@ from ..model import Model
 from ._deps import require
 from .outline import SUPPORT_LAYERS
 
-__all__ = ["model_from_dxf", "DrawnFrame", "DrawingError", "OpenGeometryError", "DanglingMemberError"]
+__all__ = ["model_from_dxf", "model_from_svg", "DrawnFrame", "DrawingError", "OpenGeometryError", "DanglingMemberError"]
 
 # $INSUNITS code -> metres per drawing unit (0 = unitless, read as mm)
 _UNITS = {0: 1e-3, 1: 0.0254, 4: 1e-3, 5: 1e-2, 6: 1.0}
@@ -211,7 +211,6 @@ def model_from_dxf(
     without ezdxf.
     """
     from .._validate import integer, number
-    from ..model import SUPPORT_TYPES
 
     ezdxf = require("ezdxf", "reading DXF")
     elems_per_segment = integer("elems_per_segment", elems_per_segment, minimum=1, maximum=10_000, error=ModelError)
@@ -228,19 +227,37 @@ def model_from_dxf(
         raise DrawingError(f"{path}: drawing units $INSUNITS = {code} are not supported (use mm, cm, m or in)")
     scale, unit = _UNITS[code], _UNIT_NAMES[code]
     if thickness is None:
-        named = {}
-        for layer in doc.layers:
-            m = re.fullmatch(r"CENTERLINE_(\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)mm", layer.dxf.name)
-            if m:
-                named[layer.dxf.name] = float(m.group(1)) * 1e-3
-        if not named:
-            raise DrawingError(f"{path}: no CENTERLINE_<h>mm layers: give the member thickness (thickness=h or "
-                               "{layer: h} [m])")
-        thickness = named
+        thickness = _named_thickness(path, [layer.dxf.name for layer in doc.layers])
     layers = set(thickness) if isinstance(thickness, Mapping) else None
     segs = _segments(doc, layers, scale)
     if not segs:
         raise DrawingError(f"{path}: no member lines" + (f" on layers {sorted(layers)}" if layers else ""))
+    marks = [(np.array([e.dxf.location.x, e.dxf.location.y], float) * scale, e.dxf.layer, e.dxf.handle)
+             for e in doc.modelspace().query("POINT")]
+    return _frame(path, segs, marks, thickness, scale, unit, E=E, b=b, elems_per_segment=elems_per_segment,
+                  snap=snap, gap=gap, supports=supports, how="POINT entities")
+
+
+def _named_thickness(path, names) -> dict[str, float]:
+    """{layer: h [m]} of the layers named ``CENTERLINE_<h>mm``."""
+    named = {}
+    for name in names:
+        m = re.fullmatch(r"CENTERLINE_(\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)mm", name)
+        if m:
+            named[name] = float(m.group(1)) * 1e-3
+    if not named:
+        raise DrawingError(f"{path}: no CENTERLINE_<h>mm layers: give the member thickness (thickness=h or "
+                           "{layer: h} [m])")
+    return named
+
+
+def _frame(path, segs, marks, thickness, scale, unit, *, E, b, elems_per_segment, snap, gap, supports, how):
+    """The frame of straight member pieces ``segs`` [(p, q, layer, handle)] [m] and support
+    marks ``marks`` [(point [m], layer, handle)] (steps 1-4 of the module docstring); ``scale``
+    [m per drawing unit] and ``unit`` name the drawing's units in messages."""
+    from .._validate import number
+    from ..model import SUPPORT_TYPES
+
     member_layers = sorted({s[2] for s in segs})
     h_of = _per_layer("thickness", thickness, member_layers, where=str(path))
     E_of = _per_layer("E", E, member_layers, where=str(path))
@@ -299,18 +316,17 @@ def model_from_dxf(
             raise ModelError(f"supports[{layer!r}]: unknown support {kind!r}; use one of {sorted(SUPPORT_TYPES)}")
         kinds[layer.upper()] = SUPPORT_TYPES[kind]
     fixed: dict[int, tuple] = {}
-    for e in doc.modelspace().query("POINT"):
-        name = e.dxf.layer.upper()
+    for p, mark_layer, handle in marks:
+        name = mark_layer.upper()
         if name not in kinds:
             continue
-        p = np.array([e.dxf.location.x, e.dxf.location.y], float) * scale
         hit = next((k for k, q in enumerate(points) if np.hypot(*(p - q)) <= snap), None)
         if hit is None:
-            raise DrawingError(f"support point {e.dxf.handle} (layer {e.dxf.layer!r}) at {where(p)} is on no member end "
-                               "or junction", layer=e.dxf.layer, handle=e.dxf.handle, point=tuple(p / scale))
+            raise DrawingError(f"support point {handle} (layer {mark_layer!r}) at {where(p)} is on no member end "
+                               "or junction", layer=mark_layer, handle=handle, point=tuple(p / scale))
         fixed[hit] = tuple(a or b_ for a, b_ in zip(fixed.get(hit, (False, False, False)), kinds[name]))
     if not fixed:
-        raise DrawingError(f"{path}: no supports: put POINT entities on a layer CLAMPED (or PINNED, ROLLER_X, "
+        raise DrawingError(f"{path}: no supports: put {how} on a layer CLAMPED (or PINNED, ROLLER_X, "
                            "ROLLER_Y) at the supported junctions")
     # 3. free ends and connectivity
     degree = np.zeros(len(points), int)
@@ -366,3 +382,185 @@ def model_from_dxf(
                   A=bb * h, I=bb * h**3 / 12.0, supports={int(k): mask for k, mask in fixed.items()})
     return DrawnFrame(model, X, np.array(elements, dtype=np.int64), np.array(el_layer), h, np.array(points),
                       np.arange(len(points)), unit, {int(k): m for k, m in fixed.items()})
+
+
+# --- SVG -------------------------------------------------------------------------------------
+
+_SVG = "{http://www.w3.org/2000/svg}"
+_INKSCAPE_LABEL = "{http://www.inkscape.org/namespaces/inkscape}label"
+#: SVG user unit -> metres
+_SVG_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "in": 0.0254, "px": 0.0254 / 96.0}
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def _svg_path_points(d: str, where: str) -> list[tuple[list[tuple[float, float]], bool]]:
+    """The subpaths [(points, closed)] of an SVG path of straight commands (M L H V Z, either
+    case); a curve or arc command is a :class:`DrawingError`."""
+    tokens = re.findall(r"[A-Za-z]|" + _NUMBER.pattern, d)
+    out: list = []
+    pts: list = []
+    cur = (0.0, 0.0)
+    start = cur
+    cmd = None
+    i = 0
+
+    def num() -> float:
+        nonlocal i
+        if i >= len(tokens) or tokens[i].isalpha():
+            raise DrawingError(f"{where}: path data {d[:40]!r} is incomplete")
+        i += 1
+        return float(tokens[i - 1])
+
+    while i < len(tokens):
+        t = tokens[i]
+        if t.isalpha():
+            cmd = t
+            i += 1
+            if cmd in "Zz":
+                if pts:
+                    out.append((pts, True))
+                pts, cur = [], start
+                continue
+            if cmd not in "MmLlHhVv":
+                raise DrawingError(f"{where}: path command {cmd!r} draws a curve or arc: draw members as straight "
+                                   "lines (M, L, H, V, Z)")
+        elif cmd is None:
+            raise DrawingError(f"{where}: path data {d[:40]!r} does not start with a command")
+        rel = cmd.islower()
+        if cmd in "Mm":
+            x, y = num(), num()
+            cur = (cur[0] + x, cur[1] + y) if rel else (x, y)
+            if len(pts) > 1:
+                out.append((pts, False))
+            pts, start = [cur], cur
+            cmd = "l" if rel else "L"  # further pairs are line-tos
+        elif cmd in "Ll":
+            x, y = num(), num()
+            cur = (cur[0] + x, cur[1] + y) if rel else (x, y)
+            pts.append(cur)
+        elif cmd in "Hh":
+            x = num()
+            cur = (cur[0] + x if rel else x, cur[1])
+            pts.append(cur)
+        else:
+            y = num()
+            cur = (cur[0], cur[1] + y if rel else y)
+            pts.append(cur)
+    if len(pts) > 1:
+        out.append((pts, False))
+    return out
+
+
+def model_from_svg(
+    path,
+    thickness: LayerValue | None = None,
+    *,
+    unit: str = "mm",
+    E: LayerValue = 2e7,
+    b: LayerValue = 0.020,
+    elems_per_segment: int = 4,
+    snap: float = 1e-6,
+    gap: float | None = None,
+    supports: Mapping[str, str] | None = None,
+) -> DrawnFrame:
+    """Build a frame from an SVG of member centerlines, as :func:`model_from_dxf` from a DXF.
+
+    The drawing: ``<line>``, ``<polyline>``, ``<polygon>`` and ``<path>`` elements of straight
+    commands (M, L, H, V, Z; a curve or arc is refused) inside groups ``<g>``, each group one
+    layer, named by its ``inkscape:label`` or else its ``id`` (the nearest enclosing group
+    names an element's layer; elements outside any group are on layer "0"); ``<circle>``
+    elements in the groups ``CLAMPED``, ``PINNED``, ``ROLLER_X``, ``ROLLER_Y`` mark the
+    supports at their centres. Coordinates are the model's (x, −y) in ``unit`` per user unit
+    (SVG's y points down; "mm", the default, as :func:`finray_rs.cad.to_svg` writes them,
+    "cm", "m", "in" or "px" = 1/96 in). A ``transform`` attribute is refused (flatten the
+    drawing first). Other elements (text, rectangles, the outline path ``id="outline"``) are
+    ignored unless they sit on a member layer named in ``thickness``.
+
+    Args and the rest as :func:`model_from_dxf` (thickness None: the groups named
+    ``CENTERLINE_<h>mm``). Raises :class:`DrawingError` (and its subclasses) for a drawing that
+    is no frame or no readable SVG, :class:`ModelError` for bad arguments.
+    """
+    import xml.etree.ElementTree as ET
+
+    from .._validate import integer, number
+
+    elems_per_segment = integer("elems_per_segment", elems_per_segment, minimum=1, maximum=10_000, error=ModelError)
+    snap = number("snap", snap, positive=True, error=ModelError)
+    if unit not in _SVG_UNITS:
+        raise ModelError(f"unit must be one of {sorted(_SVG_UNITS)}, got {unit!r}")
+    scale = _SVG_UNITS[unit]
+    path = Path(path)
+    if not path.is_file():
+        raise DrawingError(f"{path}: cannot read (no such file)")
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise DrawingError(f"{path}: not a readable SVG ({exc})") from None
+    if root.tag != _SVG + "svg":
+        raise DrawingError(f"{path}: not an SVG (root element {root.tag!r})")
+    items = []  # (element, layer, handle)
+    group_names = []
+
+    def walk(el, layer, depth_index):
+        for k, child in enumerate(el):
+            tag = child.tag[len(_SVG):] if child.tag.startswith(_SVG) else child.tag
+            handle = child.get("id") or f"{tag}#{depth_index}.{k}"
+            if child.get("transform"):
+                raise DrawingError(f"{path}: element {handle} has a transform: flatten the drawing's transforms "
+                                   "before import", handle=handle)
+            if tag == "g":
+                name = child.get(_INKSCAPE_LABEL) or child.get("id") or layer
+                group_names.append(name)
+                walk(child, name, f"{depth_index}.{k}")
+            else:
+                items.append((child, tag, layer, handle))
+
+    walk(root, "0", "0")
+    if thickness is None:
+        thickness = _named_thickness(path, group_names)
+    layers = set(thickness) if isinstance(thickness, Mapping) else None
+    segs, marks = [], []
+
+    def attr(el, name, handle):
+        try:
+            return float(el.get(name, "0"))
+        except ValueError:
+            raise DrawingError(f"{path}: element {handle}: {name} = {el.get(name)!r} is not a number "
+                               "(give plain user units)", handle=handle) from None
+
+    for el, tag, layer, handle in items:
+        if layer.upper() in SUPPORT_LAYERS or (supports and layer in supports):
+            if tag == "circle":
+                marks.append((np.array([attr(el, "cx", handle), -attr(el, "cy", handle)]) * scale, layer, handle))
+            continue
+        member = layers is None or layer in layers
+        if not member or handle == "outline":
+            continue
+        where = f"{tag} {handle} on layer {layer!r}"
+        if tag == "line":
+            runs = [([(attr(el, "x1", handle), attr(el, "y1", handle)), (attr(el, "x2", handle),
+                                                                       attr(el, "y2", handle))], False)]
+        elif tag in ("polyline", "polygon"):
+            v = [float(x) for x in _NUMBER.findall(el.get("points", ""))]
+            if len(v) % 2 or len(v) < 4:
+                raise DrawingError(f"{path}: {where}: points need x,y pairs (at least two)", layer=layer, handle=handle)
+            runs = [(list(zip(v[0::2], v[1::2])), tag == "polygon")]
+        elif tag == "path":
+            runs = _svg_path_points(el.get("d", ""), f"{path}: {where}")
+        elif layers is None or tag in ("title", "desc", "metadata", "defs", "style"):
+            continue  # not a member layer's business
+        else:
+            raise DrawingError(f"{path}: {where}: only line, polyline, polygon and path (straight segments) can "
+                               "be members", layer=layer, handle=handle)
+        for pts, closed in runs:
+            if closed and len(pts) > 2:
+                pts = pts + [pts[0]]
+            for a, c in zip(pts[:-1], pts[1:]):
+                p = np.array([a[0], -a[1]], float) * scale
+                q = np.array([c[0], -c[1]], float) * scale
+                if np.hypot(*(q - p)) > 0:
+                    segs.append((p, q, layer, handle))
+    if not segs:
+        raise DrawingError(f"{path}: no member lines" + (f" on layers {sorted(layers)}" if layers else ""))
+    return _frame(path, segs, marks, thickness, scale, unit, E=E, b=b, elems_per_segment=elems_per_segment,
+                  snap=snap, gap=gap, supports=supports, how="<circle> elements")

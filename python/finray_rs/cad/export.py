@@ -5,9 +5,11 @@ solid extruded by the members' width b as STL.
   boundary and each hole); layers ``CENTERLINE_<h>mm``, one LINE per element, grouped by the
   member thickness h (the drawing :func:`finray_rs.cad.model_from_dxf` reads back); points on
   layers ``CLAMPED``, ``PINNED``, ``ROLLER_X``, ``ROLLER_Y`` at the supports.
-* SVG: one path (even-odd fill) of every ring and a second path of the centerlines, in mm
-  (``width``/``height`` in mm; path coordinates are the model's (x, −y) in mm, so the
-  finger stands up in SVG's y-down frame).
+* SVG: one path ``outline`` (even-odd fill) of every ring, the centerlines as one group
+  ``CENTERLINE_<h>mm`` (a path) per member thickness and the supports as circles in groups
+  ``CLAMPED``, ``PINNED``, ``ROLLER_X``, ``ROLLER_Y`` (the drawing
+  :func:`finray_rs.cad.model_from_svg` reads back), in mm (``width``/``height`` in mm; path
+  coordinates are the model's (x, −y) in mm, so the finger stands up in SVG's y-down frame).
 * STL (binary, trimesh): the outline extruded from z = 0 to z = b, a closed, consistently
   oriented (watertight) triangle mesh; the faces of the outline are a constrained Delaunay
   triangulation of its vertices (shapely), with no added points.
@@ -88,17 +90,27 @@ def to_svg(obj, path, *, margin: float = 0.002, **outline_options) -> Path:
     w, h = (x1 - x0) * MM, (y1 - y0) * MM
     rings = [r for ext, holes in out.polygons for r in (ext, *holes)]
     f = out.frame
-    lines = " ".join(f"M {f.nodes[i, 0] * MM:.9f},{-f.nodes[i, 1] * MM:.9f} "
-                     f"L {f.nodes[j, 0] * MM:.9f},{-f.nodes[j, 1] * MM:.9f}" for i, j in f.elements)
+    by_layer: dict[str, list[str]] = {}
+    for e, (i, j) in enumerate(f.elements):
+        by_layer.setdefault(_layer_name(float(f.thickness[e])), []).append(
+            f"M {f.nodes[i, 0] * MM:.9f},{-f.nodes[i, 1] * MM:.9f} L {f.nodes[j, 0] * MM:.9f},{-f.nodes[j, 1] * MM:.9f}")
+    centerlines = "".join(f'  <g id="{layer}"><path fill="none" stroke="red" stroke-width="0.05" '
+                          f'd="{" ".join(d)}"/></g>\n' for layer, d in by_layer.items())
+    marks = ""
+    for name, mask in SUPPORT_LAYERS.items():
+        nodes = np.flatnonzero(np.all(f.supports == np.array(mask), axis=1))
+        if len(nodes):
+            marks += f'  <g id="{name}" fill="green">' + "".join(
+                f'<circle cx="{f.nodes[k, 0] * MM:.9f}" cy="{-f.nodes[k, 1] * MM:.9f}" r="0.3"/>' for k in nodes) + "</g>\n"
     text = (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{w:.6f}mm" height="{h:.6f}mm" '
         f'viewBox="{x0 * MM:.9f} {-y1 * MM:.9f} {w:.9f} {h:.9f}">\n'
-        "  <title>finray_rs frame: outline and centerlines; coordinates (x, -y) in mm</title>\n"
+        "  <title>finray_rs frame: outline, centerlines (a group per thickness) and supports; "
+        "coordinates (x, -y) in mm</title>\n"
         f'  <path id="outline" fill="#9ab" stroke="black" stroke-width="0.1" fill-rule="evenodd" '
         f'd="{_svg_path(rings)}"/>\n'
-        f'  <path id="centerlines" fill="none" stroke="red" stroke-width="0.05" d="{lines}"/>\n'
-        "</svg>\n")
+        + centerlines + marks + "</svg>\n")
     path = Path(path)
     path.write_text(text)
     return path
