@@ -21,6 +21,7 @@ __all__ = [
     "solve_contact",
     "self_contact",
     "finray_design_evaluate",
+    "model_design_evaluate",
 ]
 
 __version__: str
