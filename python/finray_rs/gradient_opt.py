@@ -657,8 +657,8 @@ def gradient_command(args) -> int:
     except OSError as exc:
         return error(f"cannot write the report to {args.out}: {exc}")
     lines = [f"# Most compliant finger with maximum allowable force >= {args.min_allowable:g} N (gradient)", "",
-             f"SLSQP with exact gradients for each of k in {list(ks)} x {list(conns)} from the centre of the box, "
-             f"and {starts - 1} more starts for the choices within 25 % of the best; "
+             f"SLSQP with exact gradients for each of k in {list(ks)} x {list(conns)}: 6 iterations from the centre "
+             f"of the box, then the choices within 25 % of the best go on, with {starts - 1} more starts; "
              f"compliance |d|/F [mm/N] at node {args.node} under {args.force:g} N; {args.elems} elements per "
              f"segment; {res.forward_solves} designs solved ({res.traces} arc-length traces) in {res.time:.1f} s.", ""]
     if res.best is None:
