@@ -314,7 +314,7 @@ def test_joint_design_errors_are_named():
 def test_racing_the_discrete_choices_keeps_the_optimum_with_fewer_solves():
     """The race (6 screening iterations from the centre, then only the choices within 25 % of
     the best go on) finds the optimum every choice run to its end finds, with fewer solves."""
-    kw = dict(node=2, force=0.4, ks=(2, 3), connections=("rigid",), starts=1)
+    kw = dict(node=2, force=0.4, ks=(2, 4), connections=("rigid",), starts=1)
     race = optimize_gradient(1.5, **kw)
     full = optimize_gradient(1.5, screen_iter=None, **kw)
     assert race.best is not None and full.best is not None
