@@ -9,6 +9,7 @@ nav:
   - API reference: api.md
   - Design: design.md
   - Contact: contact.md
+  - Force sensing through contact: contact_sensing.md
   - Grasping: grasp.md
   - Accuracy: accuracy.md
   - Design optimization: optimization.md

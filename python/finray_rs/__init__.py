@@ -33,6 +33,7 @@ from .solution import Solution
 from .solution_io import load_solution
 from .plot_frame import plot
 from .sensing import ForceEstimator, solve_prescribed
+from .contact_sensing import ContactForceEstimator
 from .cli import main
 from .stability import CriticalPoint, MaxAllowableForce
 from . import contact
@@ -73,6 +74,7 @@ __all__ = [
     "SelfContactError",
     "contact",
     "ForceEstimator",
+    "ContactForceEstimator",
     "solve_prescribed",
     "main",
 ]

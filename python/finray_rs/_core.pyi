@@ -125,6 +125,48 @@ class ForceEstimator:
     def estimate_sequence(self, frames: npt.NDArray[np.float64]) -> dict[str, Any]:
         """frames (k, n_obs, 2) [m] -> the estimate fields stacked over frames (states (k, n, 3))
         plus times (k,) [s] per frame, measured in Rust."""
+class ContactEstimator:
+    """Force sensing through contact (rust/src/contact/sensing.rs); keeps the last estimate as
+    the warm start and the cold path for cold starts."""
+
+    def __new__(
+        cls,
+        model: Model,
+        elements: list[int],  # surface elements, in order along the skin
+        sides: npt.NDArray[np.float64],
+        offsets: npt.NDArray[np.float64],
+        body: tuple[str, list[float], npt.NDArray[np.float64], list[float], list[float], float],
+        markers: list[int],  # nodes whose (u, w) are observed
+        estimate_radius: bool,
+        thickness: Optional[npt.NDArray[np.float64]],  # per element: self-contact check, or None
+        base: Optional[float],
+        max_travel: float,
+        cold_steps: int,
+        max_iter: int,
+        tol: float,
+        noise_tol: float,
+        rcond: float,
+        newton_tol: float,
+        tol_gap: float,
+        skin_tol: float,
+        max_jump: float,
+    ) -> "ContactEstimator": ...
+    @property
+    def n_params(self) -> int: ...
+    def reset(self) -> None: ...
+    def warm_state(self) -> Optional[npt.NDArray[np.float64]]: ...
+    def estimate(self, observed: npt.NDArray[np.float64]) -> dict[str, Any]:
+        """observed (n_markers, 2) [m] -> params (np,), unit_covariance (np, np), jacobian
+        (2 n_markers, np), residuals (n_markers, 2) [m], state (n, 3), force (2,) [N],
+        force_jacobian (2, np), n_contacts, iterations, newton_iterations, forward_solves,
+        factorizations, negative_eigenvalues, equilibrium_residual, penetration, rcond,
+        cold_start, polished."""
+    def estimate_sequence(self, frames: npt.NDArray[np.float64]) -> dict[str, Any]:
+        """frames (k, n_markers, 2) [m] -> the estimate fields stacked over the frames done,
+        times (k,) [s] per frame (measured in Rust) and failed: None or (frame, exception)."""
+    def forward(self, params: list[float]) -> dict[str, Any]:
+        """params (travel[, radius]) [m] -> params, state (n, 3), force (2,), dstate (np, n, 3),
+        dforce (np, 2), n_contacts, polished, penetration."""
 class _ArcOptions(TypedDict):
     """Arc-length options (finray_rs.stability._arc_options builds them); a typing-only name."""
     arc_length: float | None

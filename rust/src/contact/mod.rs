@@ -9,6 +9,7 @@ pub mod dual;
 pub mod measure;
 mod newton;
 pub mod selfcheck;
+pub mod sensing;
 pub mod shapes;
 pub mod skin;
 pub mod solve;

@@ -415,7 +415,7 @@ impl<'m> ContactProblem<'m> {
     /// more than the allowed overlap a material point is inserted there and Newton resumes.
     /// Points that carried no force at the start of the step are dropped first.
     #[allow(clippy::too_many_arguments)]
-    fn settle(
+    pub(super) fn settle(
         &self,
         ws: &mut Workspace,
         state: &mut [f64],

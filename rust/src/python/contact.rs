@@ -33,7 +33,7 @@ type BodyTuple<'py> = (
     Option<([f64; 3], [f64; 3])>,
 );
 
-fn shape(kind: &str, p: &[f64], vertices: Vec<[f64; 2]>) -> Result<Shape, Error> {
+pub(super) fn shape(kind: &str, p: &[f64], vertices: Vec<[f64; 2]>) -> Result<Shape, Error> {
     let need = |n: usize| -> Result<(), Error> {
         if p.len() == n {
             Ok(())

@@ -3,6 +3,7 @@
 //! the crate. Errors become the exceptions of `finray_rs.errors`.
 
 mod contact;
+mod contact_sensing;
 mod sensing;
 mod sensitivity;
 
@@ -514,6 +515,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     sensing::register(m)?;
     contact::register(m)?;
+    contact_sensing::register(m)?;
     sensitivity::register(m)?;
     Ok(())
 }
