@@ -17,6 +17,7 @@ __all__ = [
     "profile_iteration",
     "__version__",
     "ForceEstimator",
+    "ContactEstimator",
     "solve_prescribed",
     "solve_contact",
     "self_contact",
@@ -125,6 +126,7 @@ class ForceEstimator:
     def estimate_sequence(self, frames: npt.NDArray[np.float64]) -> dict[str, Any]:
         """frames (k, n_obs, 2) [m] -> the estimate fields stacked over frames (states (k, n, 3))
         plus times (k,) [s] per frame, measured in Rust."""
+@final
 class ContactEstimator:
     """Force sensing through contact (rust/src/contact/sensing.rs); keeps the last estimate as
     the warm start and the cold path for cold starts."""

@@ -110,6 +110,9 @@ class ContactForceEstimate:
         cold_start: the frame started from the cold path, not from the previous frame.
         polished: the skin points sit at the minima of their gaps (else the state carries
             the contact solve's path dependence, see the docs).
+        damped_stop: the plain Gauss-Newton step was rejected and the fit stopped on a
+            negligible damped step: the estimate sits on a kink of the forward model (where
+            the contact set changes) or at the resolution of an unpolished state.
         chi2, dof, p_value: chi-square misfit test with a known sigma (else None).
     """
 
@@ -140,6 +143,7 @@ class ContactForceEstimate:
     rcond: float
     cold_start: bool
     polished: bool
+    damped_stop: bool = False
     chi2: Optional[float] = None
     dof: int = 0
     p_value: Optional[float] = None
@@ -162,7 +166,7 @@ class ContactForceEstimateSequence:
     (k, 2, 2), force_std (k,) or None; sigma (k,) or None; residuals (k, n_markers, 2); rms
     (k,); states (k, n, 3); n_contacts, iterations, newton_iterations, forward_solves,
     factorizations, negative_eigenvalues (k,) int; equilibrium_residual, penetration, rcond
-    (k,); cold_start, polished (k,) bool; times (k,) wall time per frame [s] measured in
+    (k,); cold_start, polished, damped_stop (k,) bool; times (k,) wall time per frame [s] measured in
     Rust; chi2, p_values (k,) or None, dof.
     """
 
@@ -190,6 +194,7 @@ class ContactForceEstimateSequence:
     rcond: np.ndarray
     cold_start: np.ndarray
     polished: np.ndarray
+    damped_stop: np.ndarray
     times: np.ndarray
     chi2: Optional[np.ndarray] = None
     dof: int = 0
@@ -227,9 +232,9 @@ class ContactForceEstimator:
             the residuals (needs more observed components than unknowns).
         surface: the skin that may touch (default: the finger's contact side).
         cold_steps, max_iter: steps of the cold path; Gauss-Newton iterations per frame.
-        tol: converged when a step changes the fitted markers by less than tol x model size
-            + 1e-6 x the rms misfit (+ 1e-3 sigma with a known sigma: a step of a thousandth
-            of the standard error).
+        tol: converged when the Gauss-Newton step changes the fitted markers by less than
+            max(tol, newton_tol) x model size + 1e-3 x the misfit (+ 1e-3 sigma with a known
+            sigma: a step of a thousandth of the standard error).
         rcond: a column-scaled JᵀJ with a smaller reciprocal condition number raises
             :class:`ObservabilityError`.
         newton_tol, tol_gap, skin_tol, max_jump: of every contact solve (see
@@ -423,7 +428,7 @@ class ContactForceEstimator:
             negative_eigenvalues=int(d["negative_eigenvalues"]),
             equilibrium_residual=float(d["equilibrium_residual"]), penetration=float(d["penetration"]),
             rcond=float(d["rcond"]), cold_start=bool(d["cold_start"]), polished=bool(d["polished"]),
-            chi2=chi2, dof=dof, p_value=p,
+            damped_stop=bool(d["damped_stop"]), chi2=chi2, dof=dof, p_value=p,
         )
         self._check_fit(p, chi2, e)
         return e
@@ -465,7 +470,7 @@ class ContactForceEstimator:
             forward_solves=d["forward_solves"], factorizations=d["factorizations"],
             negative_eigenvalues=d["negative_eigenvalues"], equilibrium_residual=d["equilibrium_residual"],
             penetration=d["penetration"], rcond=d["rcond"], cold_start=d["cold_start"],
-            polished=d["polished"], times=d["times"], chi2=chi2, dof=dof, p_values=p,
+            polished=d["polished"], damped_stop=d["damped_stop"], times=d["times"], chi2=chi2, dof=dof, p_values=p,
         )
         if d["failed"] is not None:
             i, exc = d["failed"]
@@ -481,14 +486,17 @@ class ContactForceEstimator:
     def forward(self, travel: float, radius: Optional[float] = None) -> ContactForward:
         """The forward model: the contact state with the object at ``travel`` [m] (and
         ``radius`` [m] when it is estimated; default: the body's), solved from travel 0 in
-        steps of at most max_travel / cold_steps, with the exact sensitivities there.
+        steps of at most max_travel / cold_steps (halved up to three times where a step
+        fails), with the exact sensitivities there.
 
         Raises:
             ModelError: bad values; ConvergenceError, ContactError: as the contact solve.
         """
         p = [number("travel [m]", travel, maximum=1e100)]
         if self.estimate_radius:
-            r = self.body.radius if radius is None else number("radius [m]", radius, positive=True)
+            body = self.body
+            assert isinstance(body, Circle)  # estimate_radius needs a Circle (checked in __init__)
+            r = body.radius if radius is None else number("radius [m]", radius, positive=True)
             p.append(float(r))
         elif radius is not None:
             raise ModelError("radius is known to this estimator (estimate_radius=False)")

@@ -44,11 +44,11 @@ use super::shapes::{Pose, Shape};
 use super::skin::Surface;
 use super::solve::{ContactControl, ContactProblem, MovingBody};
 use crate::assembly::{assemble_with_floor, NO_SLOT};
+use crate::contact::solve::MultiplierTable;
 use crate::control::Workspace;
 use crate::error::{invalid, Error, Result};
 use crate::linalg::FactorError;
 use crate::model::{Model, NOT_FREE};
-use crate::contact::solve::MultiplierTable;
 
 /// An unknown of the estimate.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,7 +80,8 @@ pub struct SensingOptions {
     /// Gauss–Newton iterations per frame
     pub max_iter: usize,
     /// converged when a step would change the fitted observations by less than
-    /// `tol` × model size + 1e-6 × the rms misfit + `noise_tol` [m]
+    /// `tol` (at least the Newton displacement tolerance) × model size + 1e-3 × the misfit
+    /// + `noise_tol` [m]
     pub tol: f64,
     /// absolute part of the convergence test [m] (e.g. 1e-3 × the noise σ: a step that moves
     /// the fit by a thousandth of the noise changes the estimate by a thousandth of its
@@ -165,6 +166,9 @@ pub struct Sensitivities {
     /// per active point: (is a surface node, index into the multiplier table's nodes or
     /// points, dλₙ/dp per unknown)
     pub dlambda: Vec<(bool, usize, Vec<f64>)>,
+    /// per active point (as `dlambda`): dξ/dp of a skin point that follows its gap's
+    /// minimum (zero for nodes and frozen points)
+    pub dxi: Vec<Vec<f64>>,
 }
 
 /// A converged contact state of the scene at the unknowns `p`.
@@ -248,9 +252,7 @@ impl<'m> Scene<'m> {
             _ => None,
         };
         if unknowns.contains(&Unknown::Radius) && nominal_radius.is_none() {
-            return Err(invalid(
-                "an unknown radius needs a circular body (Circle)",
-            ));
+            return Err(invalid("an unknown radius needs a circular body (Circle)"));
         }
         let problem = ContactProblem::new(model, surface, vec![body])?;
         Ok(Self {
@@ -374,15 +376,22 @@ impl<'m> Scene<'m> {
             }
         }
         if let Some(sv) = lam_sens {
-            for (node, i, dl) in &sv.dlambda {
+            for (a, (node, i, dl)) in sv.dlambda.iter().enumerate() {
                 let change: f64 = dl.iter().zip(&dp).map(|(a, b)| a * b).sum();
-                let l = if *node {
-                    table.0.get_mut(*i).map(|r| &mut r[0])
+                let row = if *node {
+                    table.0.get_mut(*i).map(|r| (&mut r[0], None))
                 } else {
-                    table.1.get_mut(*i).map(|r| &mut r[3])
+                    table.1.get_mut(*i).map(|r| {
+                        let [_, _, xi, ln, _, _] = r;
+                        (ln, Some(xi))
+                    })
                 };
-                if let Some(l) = l.filter(|l| **l > 0.0) {
+                if let Some((l, xi)) = row.filter(|(l, _)| **l > 0.0) {
                     *l = (*l + change).max(0.0);
+                    if let (Some(xi), Some(dx)) = (xi, sv.dxi.get(a)) {
+                        let d: f64 = dx.iter().zip(&dp).map(|(a, b)| a * b).sum();
+                        *xi = (*xi + d).clamp(0.0, 1.0);
+                    }
                 }
             }
         }
@@ -411,16 +420,17 @@ impl<'m> Scene<'m> {
         // both sides of a node make nearly redundant points, and the Newton may cycle), the
         // state of the contact solve stands, its points frozen (`polished` false)
         let saved = (trial.clone(), lam.clone(), Summary::of(&c));
-        let (c, polished) =
-            match self.polish(ws, &mut trial, &mut poses, &mut lam, &reference, p[0], opts, c, work) {
-                Ok(c) => (Summary::of(&c), true),
-                Err(_) => {
-                    let (st, l, c) = saved;
-                    trial = st;
-                    lam = l;
-                    (c, false)
-                }
-            };
+        let (c, polished) = match self.polish(
+            ws, &mut trial, &mut poses, &mut lam, &reference, p[0], opts, c, work,
+        ) {
+            Ok(c) => (Summary::of(&c), true),
+            Err(_) => {
+                let (st, l, c) = saved;
+                trial = st;
+                lam = l;
+                (c, false)
+            }
+        };
         if c.negative > 0 {
             return Err(format!(
                 "the state has {} negative eigenvalue(s) on the contact constraints: not a \
@@ -431,7 +441,9 @@ impl<'m> Scene<'m> {
         // a jump: Newton carried the skin across the body, or the finger snapped
         let model = self.model();
         let moved = (0..model.n_nodes())
-            .map(|n| (trial[3 * n] - cur.state[3 * n]).hypot(trial[3 * n + 1] - cur.state[3 * n + 1]))
+            .map(|n| {
+                (trial[3 * n] - cur.state[3 * n]).hypot(trial[3 * n + 1] - cur.state[3 * n + 1])
+            })
             .fold(0.0, f64::max);
         let dist: f64 = dp.iter().map(|v| v.abs()).sum();
         if moved > opts.contact.max_jump * dist + 1e-9 * model.size() {
@@ -500,7 +512,9 @@ impl<'m> Scene<'m> {
                 let l0 = els[problem.surface.elements[sp.k].element].geometry.l0;
                 worst = worst.max(((target - sp.xi) * l0).abs());
                 let slope = match prev[i] {
-                    Some((x0, t0)) if sp.xi != x0 => ((target - t0) / (sp.xi - x0)).clamp(-10.0, 0.5),
+                    Some((x0, t0)) if sp.xi != x0 => {
+                        ((target - t0) / (sp.xi - x0)).clamp(-10.0, 0.5)
+                    }
                     _ => -1.0,
                 };
                 let next = (sp.xi + (target - sp.xi) / (1.0 - slope)).clamp(0.0, 1.0);
@@ -657,7 +671,11 @@ impl<'m> Scene<'m> {
                     let x = problem.kins[k].point_dofs::<9>(&p, xi);
                     let y = to_body(&x, &pose_variable::<9>(&pose, 6));
                     let g = measure(&y, body, None).gap;
-                    return Gap { g: g.g, h: g.h };
+                    return Gap {
+                        g: g.g,
+                        h: g.h,
+                        xi: None,
+                    };
                 }
                 let mut v = [D2::<10>::constant(0.0); 7];
                 for (i, vi) in v.iter_mut().enumerate().take(6) {
@@ -672,6 +690,7 @@ impl<'m> Scene<'m> {
                 let mut out = Gap {
                     g: std::array::from_fn(|a| g.g[at(a)]),
                     h: std::array::from_fn(|a| std::array::from_fn(|b| g.h[at(a)][at(b)])),
+                    xi: (hxx > 0.0).then(|| (std::array::from_fn(|a| g.h[6][at(a)]), hxx)),
                 };
                 if hxx > 0.0 {
                     for a in 0..9 {
@@ -737,6 +756,7 @@ impl<'m> Scene<'m> {
         let dpose = [motion.dx, motion.dy, motion.dangle];
         let mut out = Sensitivities::default();
         let mut dlam_all = vec![vec![0.0; np]; m];
+        let mut dxi_all = vec![vec![0.0; np]; m];
         for (j, unknown) in self.unknowns.iter().enumerate() {
             // ∂R_u/∂p (free dofs) and ∂g/∂p (active rows)
             let mut z = vec![0.0; nf];
@@ -778,17 +798,43 @@ impl<'m> Scene<'m> {
             for i in 0..m {
                 let el = problem.surface.elements[active[i].2].element;
                 let [na, nb] = model.elements()[el].nodes;
-                let ids = [3 * na, 3 * na + 1, 3 * na + 2, 3 * nb, 3 * nb + 1, 3 * nb + 2];
+                let ids = [
+                    3 * na,
+                    3 * na + 1,
+                    3 * na + 2,
+                    3 * nb,
+                    3 * nb + 1,
+                    3 * nb + 2,
+                ];
                 for (c, f) in df.iter_mut().enumerate() {
                     let mut dn: f64 = (0..6).map(|q| gaps[i].h[6 + c][q] * dstate[ids[q]]).sum();
                     if *unknown == Unknown::Travel {
-                        dn += (0..3).map(|l| gaps[i].h[6 + c][6 + l] * dpose[l]).sum::<f64>();
+                        dn += (0..3)
+                            .map(|l| gaps[i].h[6 + c][6 + l] * dpose[l])
+                            .sum::<f64>();
                     }
                     *f -= dlam[i] * gaps[i].g[6 + c] + active[i].4 * dn;
                 }
             }
             for i in 0..m {
                 dlam_all[i][j] = dlam[i];
+                if let Some((row, hxx)) = &gaps[i].xi {
+                    let el = problem.surface.elements[active[i].2].element;
+                    let [na, nb] = model.elements()[el].nodes;
+                    let ids = [
+                        3 * na,
+                        3 * na + 1,
+                        3 * na + 2,
+                        3 * nb,
+                        3 * nb + 1,
+                        3 * nb + 2,
+                    ];
+                    let mut d: f64 = (0..6).map(|q| row[q] * dstate[ids[q]]).sum();
+                    if *unknown == Unknown::Travel {
+                        d += (0..3).map(|l| row[6 + l] * dpose[l]).sum::<f64>();
+                    }
+                    dxi_all[i][j] = -d / hxx;
+                }
             }
             out.dstate.push(dstate);
             out.dforce.push(df);
@@ -798,6 +844,7 @@ impl<'m> Scene<'m> {
             .zip(dlam_all)
             .map(|(a, d)| (a.0, a.1, d))
             .collect();
+        out.dxi = dxi_all;
         Ok(out)
     }
 }
@@ -829,6 +876,9 @@ impl Summary {
 struct Gap {
     g: [f64; 9],
     h: [[f64; 9]; 9],
+    /// a skin point at its gap's minimum: (∂²g/∂ξ∂a over the 9 variables, ∂²g/∂ξ²), for
+    /// dξ*/dp = −(g_ξa · da/dp) / g_ξξ
+    xi: Option<([f64; 9], f64)>,
 }
 
 /// The pseudo-inverse of a symmetric positive semi-definite matrix (eigenvalues below 1e-12
@@ -886,6 +936,10 @@ pub struct ContactEstimate {
     pub cold_start: bool,
     /// the skin points sit at the minima of their gaps (see [`SensedState::polished`])
     pub polished: bool,
+    /// the plain Gauss–Newton step was rejected and the fit stopped on a negligible damped
+    /// step: the estimate sits on a kink of the forward model (the contact set changes
+    /// there) or at the resolution of an unpolished state
+    pub damped_stop: bool,
 }
 
 /// JᵀJ and Jᵀr.
@@ -946,6 +1000,7 @@ struct Fit {
     jacobian: Vec<f64>,
     iterations: usize,
     rcond: f64,
+    damped_stop: bool,
 }
 
 /// The estimator: one model, skin, body, set of markers and unknowns; it keeps the last
@@ -1127,7 +1182,8 @@ impl ContactEstimator {
                     .sqrt()
             };
             last_change = change(&plain);
-            if last_change <= obs_tol + 1e-6 * cost.sqrt() + opts.noise_tol {
+            let negligible = obs_tol + 1e-3 * cost.sqrt() + opts.noise_tol;
+            if last_change <= negligible {
                 return Ok(Fit {
                     at,
                     sens,
@@ -1135,6 +1191,7 @@ impl ContactEstimator {
                     jacobian: j,
                     iterations: it,
                     rcond,
+                    damped_stop: false,
                 });
             }
             let mut damped = a.clone();
@@ -1145,6 +1202,22 @@ impl ContactEstimator {
                 .cholesky()
                 .map(|c| -c.solve(&g))
                 .ok_or_else(|| Error::Unobservable("JᵀJ is not positive definite".into()))?;
+            // The forward model has kinks where the contact set changes (a second point comes
+            // into contact) and, with points frozen where the contact solve left them (not
+            // polished), is smooth only to their placement: there the plain step is rejected
+            // however small. Once the damping has grown (steps rejected) and the damped step is
+            // negligible, the fit stands at the kink (reported as `damped_stop`).
+            if mu >= 1.0 && change(&dp) <= negligible {
+                return Ok(Fit {
+                    at,
+                    sens,
+                    residuals: r,
+                    jacobian: j,
+                    iterations: it,
+                    rcond,
+                    damped_stop: true,
+                });
+            }
             let p_try: Vec<f64> = at.p.iter().zip(dp.iter()).map(|(a, b)| a + b).collect();
             let mut from = at.clone();
             from.sens = Some(sens.clone());
@@ -1258,7 +1331,11 @@ impl ContactEstimator {
                 Err(e) => {
                     // an unobservable set-up outranks a convergence failure in the report
                     let e = match first_err {
-                        Some(u @ Error::Unobservable(_)) if !matches!(e, Error::Unobservable(_)) => u,
+                        Some(u @ Error::Unobservable(_))
+                            if !matches!(e, Error::Unobservable(_)) =>
+                        {
+                            u
+                        }
                         _ => e,
                     };
                     return Err(e);
@@ -1311,6 +1388,7 @@ impl ContactEstimator {
             rcond: f.rcond,
             cold_start: cold,
             polished: f.at.polished,
+            damped_stop: f.damped_stop,
         };
         let mut warm = f.at;
         warm.sens = Some(f.sens);
@@ -1371,27 +1449,39 @@ impl ContactEstimator {
         )?;
         let mut work = Work::default();
         let opts = self.opts;
-        let mut cur = scene.start(&mut ws, &opts, &mut work)?;
-        let steps = ((p[0].abs() / opts.max_travel * opts.cold_steps as f64).ceil() as usize).max(1);
+        let start = scene.start(&mut ws, &opts, &mut work)?;
+        let p0 = scene.nominal(0.0);
         let deep = SensingOptions {
             min_substep: opts.min_substep.min(1e-3),
             ..opts
         };
-        for i in 1..=steps {
-            let s = i as f64 / steps as f64;
-            let pt: Vec<f64> = cur
-                .p
-                .iter()
-                .enumerate()
-                .map(|(k, _)| {
-                    let p0 = scene.nominal(0.0)[k];
-                    p0 + s * (p[k] - p0)
-                })
-                .collect();
-            cur = scene.advance(&mut ws, &cur, &pt, &deep, &mut work)?;
+        let base = ((p[0].abs() / opts.max_travel * opts.cold_steps as f64).ceil() as usize).max(1);
+        let mut last = None;
+        // equal steps from travel 0; where one fails, the whole path again in halved steps
+        for refine in 0..4 {
+            let steps = base << refine;
+            let mut cur = start.clone();
+            let mut failed = None;
+            for i in 1..=steps {
+                let s = i as f64 / steps as f64;
+                let pt: Vec<f64> = (0..p.len()).map(|k| p0[k] + s * (p[k] - p0[k])).collect();
+                match scene.advance(&mut ws, &cur, &pt, &deep, &mut work) {
+                    Ok(next) => cur = next,
+                    Err(e) => {
+                        failed = Some(e);
+                        break;
+                    }
+                }
+            }
+            match failed {
+                None => {
+                    cur.sens = Some(scene.sensitivities(&mut ws, &cur)?);
+                    return Ok(cur);
+                }
+                Some(e) => last = Some(e),
+            }
         }
-        cur.sens = Some(scene.sensitivities(&mut ws, &cur)?);
-        Ok(cur)
+        Err(last.expect("a failure was recorded"))
     }
 }
 
@@ -1466,13 +1556,8 @@ mod tests {
         opts.contact.newton.tol = 1e-12;
         opts.contact.newton.tol_disp = 1e-12;
         let mut ws = Workspace::new(&model);
-        let mut scene = Scene::new(
-            &model,
-            surface,
-            body,
-            &[Unknown::Travel, Unknown::Radius],
-        )
-        .unwrap();
+        let mut scene =
+            Scene::new(&model, surface, body, &[Unknown::Travel, Unknown::Radius]).unwrap();
         let mut work = Work::default();
         // the converged state at 12 mm of travel, R = 10 mm
         let mut cur = scene.start(&mut ws, &opts, &mut work).unwrap();
@@ -1547,9 +1632,17 @@ mod tests {
         let clamped = (0..model.n_nodes())
             .find(|&n| model.fixed()[3 * n] && model.fixed()[3 * n + 1])
             .unwrap();
-        let mut est =
-            ContactEstimator::new(model, surface, body, &[clamped], false, None, None, options())
-                .unwrap();
+        let mut est = ContactEstimator::new(
+            model,
+            surface,
+            body,
+            &[clamped],
+            false,
+            None,
+            None,
+            options(),
+        )
+        .unwrap();
         let r = est.estimate(&[0.0, 0.0]);
         assert!(matches!(r, Err(Error::Unobservable(_))), "{r:?}");
     }

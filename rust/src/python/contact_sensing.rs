@@ -41,13 +41,22 @@ fn estimate_dict<'py>(
     let d = PyDict::new(py);
     let np = e.params.len();
     let m = e.residuals.len();
-    d.set_item("params", Array1::from_vec(e.params.clone()).into_pyarray(py))?;
-    d.set_item("unit_covariance", array2(py, (np, np), e.unit_covariance.clone())?)?;
+    d.set_item(
+        "params",
+        Array1::from_vec(e.params.clone()).into_pyarray(py),
+    )?;
+    d.set_item(
+        "unit_covariance",
+        array2(py, (np, np), e.unit_covariance.clone())?,
+    )?;
     d.set_item("jacobian", array2(py, (m, np), e.jacobian.clone())?)?;
     d.set_item("residuals", array2(py, (m / 2, 2), e.residuals.clone())?)?;
     d.set_item("state", array2(py, (n_nodes, 3), e.state.clone())?)?;
     d.set_item("force", Array1::from_vec(e.force.to_vec()).into_pyarray(py))?;
-    d.set_item("force_jacobian", array2(py, (2, np), e.force_jacobian.clone())?)?;
+    d.set_item(
+        "force_jacobian",
+        array2(py, (2, np), e.force_jacobian.clone())?,
+    )?;
     d.set_item("n_contacts", e.n_contacts)?;
     d.set_item("iterations", e.iterations)?;
     d.set_item("newton_iterations", e.newton_iterations)?;
@@ -59,6 +68,7 @@ fn estimate_dict<'py>(
     d.set_item("rcond", e.rcond)?;
     d.set_item("cold_start", e.cold_start)?;
     d.set_item("polished", e.polished)?;
+    d.set_item("damped_stop", e.damped_stop)?;
     Ok(d)
 }
 
@@ -75,7 +85,14 @@ impl PyContactEstimator {
         elements: Vec<i64>,
         sides: PyReadonlyArray1<'_, f64>,
         offsets: PyReadonlyArray1<'_, f64>,
-        body: (String, Vec<f64>, PyReadonlyArray2<'_, f64>, [f64; 3], [f64; 3], f64),
+        body: (
+            String,
+            Vec<f64>,
+            PyReadonlyArray2<'_, f64>,
+            [f64; 3],
+            [f64; 3],
+            f64,
+        ),
         markers: Vec<i64>,
         estimate_radius: bool,
         thickness: Option<PyReadonlyArray1<'_, f64>>,
@@ -107,7 +124,10 @@ impl PyContactEstimator {
         let mut skin = Vec::with_capacity(elements.len());
         for (i, &e) in elements.iter().enumerate() {
             let element = usize::try_from(e).map_err(|_| {
-                err(py, Error::InvalidInput(format!("surface element index {e} is negative")))
+                err(
+                    py,
+                    Error::InvalidInput(format!("surface element index {e} is negative")),
+                )
             })?;
             skin.push(SkinElement {
                 element,
@@ -141,8 +161,12 @@ impl PyContactEstimator {
         let markers: Vec<usize> = markers
             .iter()
             .map(|&i| {
-                usize::try_from(i)
-                    .map_err(|_| err(py, Error::InvalidInput(format!("marker node {i} is negative"))))
+                usize::try_from(i).map_err(|_| {
+                    err(
+                        py,
+                        Error::InvalidInput(format!("marker node {i} is negative")),
+                    )
+                })
             })
             .collect::<PyResult<_>>()?;
         let mut opts = SensingOptions {
@@ -190,10 +214,16 @@ impl PyContactEstimator {
     }
 
     /// The warm start's state (n, 3), or None.
-    fn warm_state<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, numpy::PyArray2<f64>>>> {
+    fn warm_state<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<Option<Bound<'py, numpy::PyArray2<f64>>>> {
         let (s, n) = py.detach(|| {
             let inner = self.lock();
-            (inner.warm_state().map(|s| s.to_vec()), inner.model().n_nodes())
+            (
+                inner.warm_state().map(|s| s.to_vec()),
+                inner.model().n_nodes(),
+            )
         });
         s.map(|s| array2(py, (n, 3), s)).transpose()
     }
@@ -280,14 +310,29 @@ impl PyContactEstimator {
         };
         d.set_item("n_contacts", ints(&|e| e.n_contacts).into_pyarray(py))?;
         d.set_item("iterations", ints(&|e| e.iterations).into_pyarray(py))?;
-        d.set_item("newton_iterations", ints(&|e| e.newton_iterations).into_pyarray(py))?;
-        d.set_item("forward_solves", ints(&|e| e.forward_solves).into_pyarray(py))?;
-        d.set_item("factorizations", ints(&|e| e.factorizations).into_pyarray(py))?;
-        d.set_item("negative_eigenvalues", ints(&|e| e.negative_eigenvalues).into_pyarray(py))?;
+        d.set_item(
+            "newton_iterations",
+            ints(&|e| e.newton_iterations).into_pyarray(py),
+        )?;
+        d.set_item(
+            "forward_solves",
+            ints(&|e| e.forward_solves).into_pyarray(py),
+        )?;
+        d.set_item(
+            "factorizations",
+            ints(&|e| e.factorizations).into_pyarray(py),
+        )?;
+        d.set_item(
+            "negative_eigenvalues",
+            ints(&|e| e.negative_eigenvalues).into_pyarray(py),
+        )?;
         let floats = |f: &dyn Fn(&ContactEstimate) -> f64| -> Array1<f64> {
             Array1::from_iter(est.iter().map(f))
         };
-        d.set_item("equilibrium_residual", floats(&|e| e.equilibrium_residual).into_pyarray(py))?;
+        d.set_item(
+            "equilibrium_residual",
+            floats(&|e| e.equilibrium_residual).into_pyarray(py),
+        )?;
         d.set_item("penetration", floats(&|e| e.penetration).into_pyarray(py))?;
         d.set_item("rcond", floats(&|e| e.rcond).into_pyarray(py))?;
         d.set_item(
@@ -298,7 +343,14 @@ impl PyContactEstimator {
             "polished",
             Array1::from_iter(est.iter().map(|e| e.polished)).into_pyarray(py),
         )?;
-        d.set_item("times", Array1::from_vec(times[..k].to_vec()).into_pyarray(py))?;
+        d.set_item(
+            "damped_stop",
+            Array1::from_iter(est.iter().map(|e| e.damped_stop)).into_pyarray(py),
+        )?;
+        d.set_item(
+            "times",
+            Array1::from_vec(times[..k].to_vec()).into_pyarray(py),
+        )?;
         match failed {
             None => d.set_item("failed", py.None())?,
             Some((i, e)) => d.set_item("failed", (i, err(py, e).into_value(py)))?,
