@@ -6,6 +6,13 @@
 //! **Unknowns** p: the travel t [m] of the body along its motion (pose(t) = pose₀ + t·motion)
 //! and optionally the radius R [m] of a [`Shape::Circle`].
 //!
+//! **Forward model**: the contact solve's converged state (`ContactProblem::settle`) with
+//! every skin point that carries force moved to the minimum of its element's gap (`polish`):
+//! the state is then a smooth function of the unknowns between changes of the contact set
+//! (the plain solve leaves a point wherever the overlap beside it stays below `skin_tol`,
+//! which makes its state depend on the path). Where the points cannot be placed (flat minima
+//! of a skin wrapping the body), the plain state stands, marked `polished = false`.
+//!
 //! **Sensitivities** (implicit differentiation of the converged contact system, active set
 //! fixed). At a converged state the residuals are
 //!
@@ -22,7 +29,9 @@
 //! For the travel, ∂g/∂t = ∇_q g · motion and ∂R_u/∂t = −Σ λᵢ ∇²_{u q} gᵢ · motion (q the
 //! body pose); for a circle's radius ∂g/∂R = −1 and ∂R_u/∂R = 0 (the normal does not depend
 //! on R at a fixed point). The total force on the finger F = Σ λᵢ nᵢ = −Σ λᵢ ∇_c gᵢ (c the
-//! body's position) is differentiated the same way.
+//! body's position) is differentiated the same way. A placed skin point follows its minimum
+//! (∂g/∂ξ = 0): by the envelope theorem its gap keeps its gradient and has the Hessian
+//! g_aa − g_aξ g_ξa / g_ξξ (a: element dofs and pose), and dξ/dp = −g_ξa da/dp / g_ξξ.
 //!
 //! **Estimate**: Gauss–Newton, damped Levenberg–Marquardt style when a step does not reduce
 //! the misfit, with the forward solve warm-started from the last accepted state and its
