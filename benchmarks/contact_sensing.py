@@ -70,6 +70,7 @@ def main(argv=None) -> None:
           "| warm frame [ms] (Python loop) | not polished |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     z = NormalDist().inv_cdf(0.975)
+    work = []
     for sigma in (0.0, 1e-5, 1e-4):
         frames = clean + sigma * rng.standard_normal(clean.shape)
         est = ContactForceEstimator(finger, cyl, mk, max_travel=0.026, cold_steps=26,
@@ -107,10 +108,23 @@ def main(argv=None) -> None:
                 est.reset()
                 continue
             t_py.append(time.perf_counter() - s)
+        w = seq.polished[1:]
+        work.append((sigma, seq, w))
         print(f"| {1e3 * sigma:g} | {100 * np.median(err):.3g} % | {100 * np.percentile(err, 95):.3g} % "
               f"| {1e3 * np.median(terr):.2g} | {se_s} | {cov_s} | {raised} (of {len(travel)}; {n_ok} done) "
               f"| {1e3 * warm:.3f} | {1e3 * seq.times[0]:.0f} | {1e3 * np.median(t_py):.3f} "
               f"| {int(np.sum(~seq.polished))} |")
+
+    print("\nWork per warm frame (medians) by the state of the skin points at the estimate:\n")
+    print("| sigma [mm] | skin points | frames | time [ms] (Rust) | Gauss-Newton it. | forward solves | contact Newton it. |")
+    print("|---|---|---|---|---|---|---|")
+    for sigma, seq, w in work:
+        for name, sel in (("placed (polished)", w), ("frozen (not polished)", ~w)):
+            if not sel.any():
+                continue
+            med = lambda a: np.median(np.asarray(a)[1:][sel])  # noqa: E731
+            print(f"| {1e3 * sigma:g} | {name} | {int(sel.sum())} | {1e3 * med(seq.times):.3f} | "
+                  f"{med(seq.iterations):g} | {med(seq.forward_solves):g} | {med(seq.newton_iterations):g} |")
 
 
 if __name__ == "__main__":
