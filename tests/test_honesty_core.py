@@ -252,41 +252,61 @@ def stiff_arch(ratio, n=80, half_deg=10.0):
     return m, F
 
 
-def numpy_critical_load(m, F, dlam=10.0):
-    """The load factor at which the constrained tangent's smallest eigenvalue (numpy eigvalsh)
-    changes sign on the primary path, each state by Newton with numpy's dense solve; the root
-    by Illinois regula falsi in λ to 1e-11 relative."""
+def numpy_critical_load(m, F, dlam=10.0, rtol=1e-11):
+    """The load factor at which the constrained tangent's smallest eigenvalue (numpy eigvalsh
+    of ``m.tangent_dense``) changes sign on the primary load-controlled path.
+
+    Each state is found by Newton with numpy's dense solve from a tangent predictor off the
+    last state below the root (steps of ``dlam`` until the sign changes, then Illinois regula
+    falsi in λ to ``rtol``). Newton keeps its best iterate and stops after four iterations
+    without a smaller residual: next to the critical point the update's component along the
+    (nearly singular) mode is round-off amplified by 1/λ_min, so |Δu| → 0 is no usable test
+    (the old reference stopped on it, or on a residual that rose in Newton's first
+    iterations, and so left states off equilibrium: no sign change below λ = 300)."""
     free = ~m.fixed.reshape(-1)
+    ix = np.ix_(free, free)
+    f = F.reshape(-1)[free]
 
-    def equilibrium(lam, u):
-        u = u.reshape(-1).copy()
-        last = np.inf
-        for it in range(40):
-            r = (m.internal_force(u.reshape(-1, 3)) - lam * F).reshape(-1)[free]
-            du = np.linalg.solve(m.tangent_dense(u.reshape(-1, 3))[np.ix_(free, free)], -r)
-            u[free] += du
-            d = np.max(np.abs(du))
-            if d < 1e-14 * np.max(np.abs(u)) or (it > 3 and d > 0.5 * last):
-                break
-            last = d
-        u = u.reshape(-1, 3)
-        return u, np.linalg.eigvalsh(m.tangent_dense(u)[np.ix_(free, free)])[0]
+    def tangent(u):
+        return m.tangent_dense(u.reshape(-1, 3))[ix]
 
-    a, ua = 0.0, np.zeros((m.n_nodes, 3))
-    ga = equilibrium(a, ua)[1]
-    for _ in range(30):
+    def equilibrium(lam, lam0, u0):
+        u = u0.copy()
+        u[free] += np.linalg.solve(tangent(u0), (lam - lam0) * f)
+        best, best_r, stall = u.copy(), np.inf, 0
+        for _ in range(40):
+            r = m.internal_force(u.reshape(-1, 3)).reshape(-1)[free] - lam * f
+            norm = np.linalg.norm(r)
+            if norm < best_r:
+                best, best_r, stall = u.copy(), norm, 0
+            else:
+                stall += 1
+                if stall == 4:
+                    break
+            u[free] -= np.linalg.solve(tangent(u), r)
+        assert best_r <= 1e-6 * abs(lam) * np.linalg.norm(f), (lam, best_r)
+        return best
+
+    def smallest(u):
+        return np.linalg.eigvalsh(tangent(u))[0]
+
+    a, ua = 0.0, np.zeros(3 * m.n_nodes)
+    ga = smallest(ua)
+    while True:
         b = a + dlam
-        ub, gb = equilibrium(b, ua)
+        ub = equilibrium(b, a, ua)
+        gb = smallest(ub)
         if gb < 0:
             break
-        assert np.isfinite(gb), (b, gb)
+        assert b < 300, "no sign change of the smallest eigenvalue below 300"
         a, ua, ga = b, ub, gb
-    else:
-        raise AssertionError("no sign change of the smallest eigenvalue below 300")
     side = 0
-    for _ in range(100):
+    for _ in range(60):
+        if b - a <= rtol * b:
+            break
         c = b - gb * (b - a) / (gb - ga)
-        uc, gc = equilibrium(c, ua)
+        uc = equilibrium(c, a, ua)
+        gc = smallest(uc)
         if gc > 0:
             a, ua, ga = c, uc, gc
             gb *= 0.5 if side == -1 else 1.0
@@ -295,39 +315,88 @@ def numpy_critical_load(m, F, dlam=10.0):
             b, gb = c, gc
             ga *= 0.5 if side == 1 else 1.0
             side = 1
-        if b - a < 1e-11 * b:
-            break
     return 0.5 * (a + b)
 
 
-@pytest.mark.skip(reason="its numpy reference is broken: numpy_critical_load finds no sign change "
-                  "of the smallest eigenvalue below λ = 300 (fails in 2 s) although the solver "
-                  "locates the bifurcation near 69.67; fix the reference, then remove the mark")
-def test_the_bifurcation_of_a_nearly_inextensible_arch_is_located_to_1e_6_or_raises():
+ARCH_REFERENCE_RATIOS = (1e3, 1e4, 1e5)
+
+
+@pytest.fixture(scope="module")
+def arch_references():
+    """{EA/EI: numpy_critical_load} for 1e2 and ARCH_REFERENCE_RATIOS, computed in a child
+    process with single-threaded BLAS: on the shared CI machine a threaded eigvalsh of this
+    239 x 239 tangent took 0.4 s instead of 5 ms (the reference then took minutes)."""
+    code = textwrap.dedent(
+        f"""
+        import json, sys
+        sys.path.insert(0, {os.path.dirname(os.path.abspath(__file__))!r})
+        from test_honesty_core import numpy_critical_load, stiff_arch
+        ratios = (1e2,) + {ARCH_REFERENCE_RATIOS!r}
+        print(json.dumps([[r, numpy_critical_load(*stiff_arch(r))] for r in ratios]))
+        """
+    )
+    threads = {k: "1" for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, **threads}, timeout=120)
+    assert out.returncode == 0, out.stderr
+    import json
+
+    return {r: lam for r, lam in json.loads(out.stdout.splitlines()[-1])}
+
+
+def test_the_numpy_reference_critical_load_is_smooth_in_the_axial_compliance(arch_references):
+    # The reference is trusted where dense eigvalsh resolves the eigenvalue: its round-off
+    # eps*|K| ~ eps*EA/L0 is 1e-7 of the eigenvalue's slope dλ_min/dλ ~ 0.08 at EA/EI = 1e5.
+    # There the load is a smooth function of 1/ratio: the successive differences from 1e2
+    # to 1e5 shrink by the factor 10 of a leading linear term.
+    lam = [arch_references[r] for r in (1e2, *ARCH_REFERENCE_RATIOS)]
+    d = np.diff(lam)
+    assert np.all(d > 0)
+    assert d[1] / d[2] == pytest.approx(10.0, rel=0.02)
+    assert d[0] / d[1] == pytest.approx(10.0, rel=0.05)
+    assert 60 < lam[-1] < 80
+
+
+def test_the_bifurcation_of_a_nearly_inextensible_arch_is_located_to_1e_6_or_raises(arch_references):
     # The located load factor used to be 1 % off at EA/EI >= 1e8 (a pivot below 1e-13 of its
     # diagonal, i.e. the critical point itself, ended the location; the eigenvalue came from
     # solves with a round-off of eps * EA/L0). numpy's critical loads at EA/EI = 1e3, 1e4,
     # 1e5 (where dense eigvalsh resolves the eigenvalue) give the larger ratios by a
-    # quadratic in 1/ratio: the discrete model's load is smooth in the axial compliance.
-    refs = {r: numpy_critical_load(*stiff_arch(r)) for r in (1e3, 1e4, 1e5)}
+    # quadratic in 1/ratio: the discrete model's load is smooth in the axial compliance
+    # (test above); the extrapolation weights at 1/ratio -> 0 are 1.12, -0.12, 0.001, so the
+    # extrapolated reference is as good as the one at 1e5 (~1e-7).
+    refs = {r: arch_references[r] for r in ARCH_REFERENCE_RATIOS}
     x = np.array([1 / r for r in refs])
     coef = np.polyfit(x, np.array(list(refs.values())), 2)
-    for r in (1e3, 1e5, 1e8, 1e10, 1e12):
+    located = []
+    for r in (1e3, 1e5, 1e6, 1e8, 1e10, 1e12):
         ref = refs.get(r, np.polyval(coef, 1 / r))
         m, F = stiff_arch(r)
         try:
             sol = m.solve_arclength(F, initial_load_step=5.0, max_load_factor=1e4, max_critical_points=1)
         except ConvergenceError as exc:
             # States at their float64 floor (EA L0²/EI ~ 2e9 and up) cannot locate it: the
-            # trace ends with the path before it (measured: 1e10 a CriticalPointError naming
-            # the residual floor, 1e12 a step near the point whose pivots vanish to round-off).
+            # trace ends with the path before it and says why (measured: 1e9 and 1e10 a
+            # CriticalPointError naming the residual floor; 1e11 and 1e12 a step next to
+            # the point whose tangent is singular to round-off).
             assert r >= 1e9, (r, str(exc))
             if isinstance(exc, CriticalPointError):
                 assert "float64 round-off floor" in str(exc)
-            assert len(exc.solution.load_factors) > 1
-            assert np.max(exc.solution.load_factors) < ref
+            else:
+                assert "singular" in str(exc)
+            s = exc.solution
+            assert len(s.load_factors) > 1
+            assert np.all(np.diff(s.load_factors) > 0)  # the primary path, up to the point
+            assert np.max(s.load_factors) < ref
+            # its last state is on the symmetric primary path (a numpy eigenvalue check is
+            # no use here: eigvalsh's round-off eps*EA/L0 is 0.1 to 10 at these ratios)
+            v = s.states[-1][:, 1]
+            assert np.max(np.abs(v - v[::-1])) <= 1e-6 * np.max(np.abs(v))
+            assert v[len(v) // 2] < 0
             continue
         assert sol.stop_reason == "critical_points", (r, sol.stop_reason)
         (c,) = sol.critical_points
         assert c.kind == "bifurcation"
         assert abs(c.load_factor - ref) <= 1e-6 * ref, (r, c.load_factor, ref)
+        located.append(r)
+    assert {1e3, 1e5, 1e6, 1e8} <= set(located)  # where float64 resolves it, it is located
