@@ -400,3 +400,67 @@ def test_the_bifurcation_of_a_nearly_inextensible_arch_is_located_to_1e_6_or_rai
         assert abs(c.load_factor - ref) <= 1e-6 * ref, (r, c.load_factor, ref)
         located.append(r)
     assert {1e3, 1e5, 1e6, 1e8} <= set(located)  # where float64 resolves it, it is located
+
+
+# ---------------------------------------------------------------------------------------
+# item 8: arc length at slenderness EA·L²/EI = 1e14–1e16
+# ---------------------------------------------------------------------------------------
+
+
+def numpy_load_path(m, F, lams):
+    """States at the load factors ``lams`` by Newton with numpy's dense solve on
+    ``m.tangent_dense`` (a tangent predictor from the previous state), to a relative
+    correction of 1e-13: a reference independent of the solver's iterations."""
+    free = ~m.fixed.reshape(-1)
+    f = F.reshape(-1)[free]
+    u, lam0, out = np.zeros(3 * m.n_nodes), 0.0, []
+    for lam in lams:
+        K = m.tangent_dense(u.reshape(-1, 3))[np.ix_(free, free)]
+        u[free] += np.linalg.solve(K, (lam - lam0) * f)
+        for _ in range(50):
+            r = m.internal_force(u.reshape(-1, 3)).reshape(-1)[free] - lam * f
+            du = np.linalg.solve(m.tangent_dense(u.reshape(-1, 3))[np.ix_(free, free)], -r)
+            u[free] += du
+            if np.max(np.abs(du)) <= 1e-13 * np.max(np.abs(u)):
+                break
+        else:
+            raise AssertionError(f"numpy Newton did not converge at λ = {lam}")
+        lam0 = lam
+        out.append(u.reshape(-1, 3).copy())
+    return out
+
+
+@pytest.mark.parametrize("n", [8, 32])
+def test_arc_length_at_slenderness_1e14_to_1e16_reaches_its_target_on_the_elastica(n):
+    # was: 105 steps at 1e14 and a crawl to max_steps at 1e15-1e16 (λ = 0.23-0.38 of the
+    # target), accepting residuals up to 5.5 relative on the way (PL²/EI = 5: 1e15 stopped
+    # at λ = 0.28 with 8 elements, 1e14 at 0.24 with 32). The residual floor of
+    # float64 here is 0.02-2 of the load (axial forces EA/L0·ε|u|): such states are accepted
+    # there, within the documented conditioning cap, and are the elastica: numpy's states of
+    # the same mesh at EA·L²/EI = 1e8 (where nothing is at a floor) agree to the axial
+    # strain P/EA ~ 1e-8 that separates the two models.
+    import honesty
+
+    P = 5.0
+    ref_model = cantilever(n=n, EA=1e8)
+    F = np.zeros((n + 1, 3))
+    F[-1, 1] = -P
+    (ref,) = numpy_load_path(ref_model, F, [0.25, 0.5, 0.75, 1.0])[-1:]
+    for ratio in (1e14, 1e15, 1e16):
+        m = cantilever(n=n, EA=ratio)
+        try:
+            sol = m.solve_arclength(F, max_load_factor=1.0, max_steps=200)
+        except (CriticalPointError, ConvergenceError) as exc:
+            # 1e16: the smallest eigenvalue (~EI/(nL³)) is below the factorization's
+            # round-off eps·EA/L0 ~ 10, so the negative-pivot count is noise and a
+            # "critical point" shows that cannot be located: the trace ends there, named,
+            # with the path before it honest
+            assert ratio >= 1e16, (ratio, str(exc))
+            assert honesty.check_exception(m, exc, F, kind="arclength", tol=1e-8) == []
+            continue
+        assert sol.stop_reason == "max_load_factor" and sol.load_factors[-1] == pytest.approx(1.0)
+        assert len(sol.load_factors) - 1 <= 200
+        assert honesty.check_solution(m, sol, F, kind="arclength", tol=1e-8,
+                                      max_load_factor=1.0) == []
+        err = np.max(np.abs(sol.states[-1] - ref))
+        assert err <= 2 * P / 1e8, (ratio, err)  # twice the reference's axial strain

@@ -221,8 +221,10 @@ class Model:
                 residual at its float64 floor, ||R|| <= 4 eps (sum_e f_e^2)^(1/2) + 4 eps
                 |lambda| ||F|| with f_e the element's round-off scale (its forces plus
                 EA/L0·|u| and 6 EI/L0·(|theta| + |u|/L0)), is accepted even above ``tol``
-                (very stiff members, fine meshes), never a relative residual above 0.1. The residual
-                reached is in ``Solution.residuals``.
+                (very stiff members, fine meshes) once Newton stops improving it, never a
+                relative residual above max(0.1, 4 eps cond_1(K)) (the conditioning cap,
+                docs/design.md "The round-off rule"). The residual reached is in
+                ``Solution.residuals``.
             tol_disp: the next Newton correction (translations / model size, rotations in
                 rad) must be below this too.
             max_iter: Newton iterations per step before the step counts as failed.

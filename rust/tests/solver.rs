@@ -478,7 +478,7 @@ fn a_ten_thousand_element_cantilever_is_solved_at_its_round_off_floor() {
     assert!((tip[1] + 0.30172).abs() < 2e-5, "w = {}", tip[1]);
     assert!((tip[2] + 0.46135).abs() < 2e-5, "θ = {}", tip[2]);
     let worst = path.residuals.iter().fold(0.0f64, |a, &b| a.max(b));
-    assert!(worst <= finray_rs::control::MAX_FLOOR_RESIDUAL, "{worst}");
+    assert!(worst <= finray_rs::control::MIN_FLOOR_CAP, "{worst}");
 }
 
 #[test]

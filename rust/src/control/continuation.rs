@@ -226,7 +226,7 @@ pub fn corrector(
         // residual still falling is iterated on, as in load control.
         let stagnated = it >= 2 && rel >= 0.5 * prev_rel;
         prev_rel = rel;
-        let below_floor = super::at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
+        let below_floor = ws.accept_at_floor(r, rel, lambda, fref_norm);
         if to_floor.is_none() && it > 0 && (rel <= opts.tol || below_floor) {
             to_floor = Some(it);
         }

@@ -22,21 +22,19 @@ use crate::model::{Model, NOT_FREE};
 /// A residual below `ROUNDOFF_FACTOR · ε · (f_roundoff + |λ|·‖F‖)` is at its float64
 /// floor (see [`crate::assembly::assemble_with_floor`] for `f_roundoff`, the round-off scale
 /// of the internal force): the state is accepted there even above `tol`, and the residual
-/// reached is reported with it (never above [`MAX_FLOOR_RESIDUAL`]).
+/// reached is reported with it (never above the cap [`Workspace::floor_cap`]).
 pub const ROUNDOFF_FACTOR: f64 = 4.0;
 
-/// Whatever its floor, a relative residual above this is never accepted: such a state is not
-/// an equilibrium to any useful accuracy (e.g. rotations of 1e12 rad, where sin θ is noise).
-/// Legitimate floors reach 1e-2: a 10⁴-element cantilever (L0 = 1e-4 L) stores its nodal
-/// displacements to ε·|w|, i.e. chord rotations to ε·|w|/L0, whose moments 6EI/L0·ε|w|/L0
-/// give shear forces of that size over L0 in every element; the state is still as accurate as
-/// float64 allows (the elastica to 1e-5 in the test), and its residual is reported.
-pub const MAX_FLOOR_RESIDUAL: f64 = 0.1;
+/// The smallest cap on a relative residual accepted at its float64 floor; the cap grows
+/// with the tangent's conditioning ([`Workspace::floor_cap`]), never with the floor estimate
+/// alone. Below it a floor residual is accepted without a condition estimate (most floors:
+/// a 10⁴-element cantilever at ~1.7e-2, EA·L²/EI = 1e14 at ~5e-2).
+pub const MIN_FLOOR_CAP: f64 = 0.1;
 
-/// Is the residual `r` (relative `rel`) acceptable at its float64 floor `floor`?
+/// Is the residual `r` (relative `rel`) at its float64 floor `floor` and within `cap`?
 #[inline]
-pub fn at_roundoff_floor(r: f64, rel: f64, floor: f64) -> bool {
-    r <= floor && rel <= MAX_FLOOR_RESIDUAL
+pub fn at_roundoff_floor(r: f64, rel: f64, floor: f64, cap: f64) -> bool {
+    r <= floor && rel <= cap
 }
 
 /// Tolerances of the equilibrium iterations.
@@ -249,6 +247,13 @@ pub struct Workspace<'m> {
     pub max_total_iterations: usize,
     /// relative residuals of the last Newton attempt (for failure messages)
     pub history: Vec<f64>,
+    /// [`Workspace::floor_cap`] of the factorization made at assembly `.0`
+    floor_cap_cache: Option<(u64, f64)>,
+    /// scratch of the condition estimate (sized on first use: most solves never need it)
+    cond_scratch: [Vec<f64>; 2],
+    /// the largest relative residual accepted at its float64 floor above [`MIN_FLOOR_CAP`]
+    /// in this solve, and the cap it was accepted under (0, 0: none)
+    pub floor_accepted: (f64, f64),
 }
 
 /// Default of [`Workspace::max_total_iterations`].
@@ -286,6 +291,9 @@ impl<'m> Workspace<'m> {
             total_iterations: 0,
             max_total_iterations: DEFAULT_MAX_TOTAL_ITERATIONS,
             history: Vec::new(),
+            floor_cap_cache: None,
+            cond_scratch: [Vec::new(), Vec::new()],
+            floor_accepted: (0.0, 0.0),
         }
     }
 
@@ -304,6 +312,109 @@ impl<'m> Workspace<'m> {
     /// load together, so a tiny load is not accepted far from its equilibrium.
     pub fn residual_floor(&self, lambda: f64, fref_norm: f64) -> f64 {
         ROUNDOFF_FACTOR * f64::EPSILON * (self.fint_roundoff + lambda.abs() * fref_norm)
+    }
+
+    /// The cap on a relative residual accepted at its float64 floor:
+    /// `max(MIN_FLOOR_CAP, ROUNDOFF_FACTOR · ε · κ₁(K))`, with κ₁ = ‖K‖₁ ‖K⁻¹‖₁ the 1-norm
+    /// condition number of the last factorized tangent (free dofs). ‖K⁻¹‖₁ comes from
+    /// Hager's estimator (Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed.,
+    /// Alg. 15.3: at most 5 pairs of solves with the factorization; cached per factorization).
+    ///
+    /// Why this bound: the float64 state nearest the solution is off by δu ~ ε‖u‖, so its
+    /// residual is ‖K δu‖₂ ≲ ε ‖K‖₂ ‖u‖₂ ≤ ε κ₂ ‖f‖₂ ≤ ε κ₁ ‖f‖₂ (K symmetric,
+    /// ‖u‖ ≤ ‖K⁻¹‖ ‖f‖). A floor residual above that is not round-off of a well-posed state
+    /// (e.g. rotations of 1e12 rad, where sin θ is noise); below it, it is: very fine meshes
+    /// (κ ~ n⁴, a 10⁵-element cantilever has floors ~10 relative) and very stiff members
+    /// (κ ~ EA·L²/EI · n², EA·L²/EI = 1e16 has floors ~0.3) are accepted there, and the
+    /// residual reached is reported. Returns `MIN_FLOOR_CAP` without a valid factorization.
+    pub fn floor_cap(&mut self) -> f64 {
+        if let Some((at, cap)) = self.floor_cap_cache {
+            if at == self.factored_assembly && self.last_inertia.is_some() {
+                return cap;
+            }
+        }
+        let cap = match self.condition_estimate() {
+            Some(kappa) if kappa.is_finite() => {
+                MIN_FLOOR_CAP.max(ROUNDOFF_FACTOR * f64::EPSILON * kappa)
+            }
+            _ => MIN_FLOOR_CAP,
+        };
+        self.floor_cap_cache = Some((self.factored_assembly, cap));
+        cap
+    }
+
+    /// κ₁(K) = ‖K‖₁ ‖K⁻¹‖₁ of the assembled tangent on the free dofs, ‖K⁻¹‖₁ by Hager's
+    /// estimator with the last factorization (a lower bound; see [`Workspace::floor_cap`]).
+    /// None without a valid factorization.
+    pub fn condition_estimate(&mut self) -> Option<f64> {
+        self.last_inertia?;
+        let n = self.residual.len();
+        let pattern = self.model.pattern();
+        // ‖K‖₁: largest column sum of |K| (upper triangle stored, K symmetric).
+        let [colsum, x] = &mut self.cond_scratch;
+        colsum.clear();
+        colsum.resize(n, 0.0);
+        for j in 0..n {
+            for p in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+                let (i, v) = (pattern.row_idx[p], self.values[p].abs());
+                colsum[j] += v;
+                if i != j {
+                    colsum[i] += v;
+                }
+            }
+        }
+        let k_norm = colsum.iter().fold(0.0f64, |a, &b| a.max(b));
+        // Hager: maximize ‖K⁻¹x‖₁ over ‖x‖₁ = 1; its gradient z = K⁻¹ sign(K⁻¹x) leads to a
+        // vertex e_j, a local maximum once no coordinate of z exceeds zᵀx.
+        let w = colsum;
+        x.clear();
+        x.resize(n, 1.0 / n.max(1) as f64);
+        let mut inv_norm = 0.0f64;
+        for _ in 0..5 {
+            w.copy_from_slice(x);
+            self.factor.solve_in_place(w); // y = K⁻¹ x
+            let y_norm: f64 = w.iter().map(|v| v.abs()).sum();
+            if !y_norm.is_finite() {
+                break;
+            }
+            inv_norm = inv_norm.max(y_norm);
+            for v in w.iter_mut() {
+                *v = if *v >= 0.0 { 1.0 } else { -1.0 };
+            }
+            self.factor.solve_in_place(w); // z = K⁻ᵀ sign(y), K symmetric
+            let z_dot_x: f64 = w.iter().zip(x.iter()).map(|(z, x)| z * x).sum();
+            let (j, z_max) = w.iter().enumerate().fold((0, 0.0f64), |(bj, bz), (i, &z)| {
+                if z.abs() > bz {
+                    (i, z.abs())
+                } else {
+                    (bj, bz)
+                }
+            });
+            if !(z_max > z_dot_x) {
+                break;
+            }
+            x.fill(0.0);
+            x[j] = 1.0;
+        }
+        Some(k_norm * inv_norm)
+    }
+
+    /// Is the residual `r` (relative `rel`) at its float64 floor at `lambda`, within the cap
+    /// ([`MIN_FLOOR_CAP`], else [`Workspace::floor_cap`], estimated only then)?
+    pub fn accept_at_floor(&mut self, r: f64, rel: f64, lambda: f64, fref_norm: f64) -> bool {
+        let floor = self.residual_floor(lambda, fref_norm);
+        if r > floor {
+            return false;
+        }
+        if rel <= MIN_FLOOR_CAP {
+            return true;
+        }
+        let cap = self.floor_cap();
+        let ok = at_roundoff_floor(r, rel, floor, cap);
+        if ok && rel > self.floor_accepted.0 {
+            self.floor_accepted = (rel, cap);
+        }
+        ok
     }
 
     /// Free-dof residual `R = F_int − λ F` into `self.residual`; returns (‖R‖, scale).
@@ -441,7 +552,7 @@ pub fn newton_fixed_load(
         // At the floor and no longer improving (stagnated): Newton still converging is
         // let go on, since the floor estimate is an upper bound.
         let stagnated = it >= 2 && rel >= 0.5 * ws.history[it - 1];
-        let at_floor = stagnated && at_roundoff_floor(r, rel, ws.residual_floor(lambda, fref_norm));
+        let at_floor = stagnated && ws.accept_at_floor(r, rel, lambda, fref_norm);
         let converged = |it: usize| StepStats {
             iterations: it,
             residual: rel,
@@ -505,4 +616,100 @@ pub fn newton_fixed_load(
     }
     // The loop returns at it == max_iter at the latest.
     Err(StepFailure::MaxIterations { residual: f64::NAN })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ModelSpec;
+
+    /// Cantilever along +x, L = 1, EI = 1, axial stiffness `ea`, clamped at node 0.
+    fn cantilever(n: usize, ea: f64) -> Model {
+        let nodes = (0..=n).map(|i| [i as f64 / n as f64, 0.0]).collect();
+        let elements = (0..n).map(|i| [i, i + 1]).collect();
+        let mut fixed = vec![[false; 3]; n + 1];
+        fixed[0] = [true; 3];
+        Model::new(ModelSpec {
+            nodes,
+            elements,
+            e: vec![1.0; n],
+            area: vec![ea; n],
+            inertia: vec![1.0; n],
+            fixed,
+            releases: vec![],
+        })
+        .unwrap()
+    }
+
+    /// ‖K⁻¹‖₁ by dense Gauss–Jordan elimination with partial pivoting (the reference).
+    fn dense_inverse_norm1(k: &[Vec<f64>]) -> f64 {
+        let n = k.len();
+        let mut a: Vec<Vec<f64>> = k
+            .iter()
+            .enumerate()
+            .map(|(i, row)| {
+                let mut r = row.clone();
+                r.extend((0..n).map(|j| if i == j { 1.0 } else { 0.0 }));
+                r
+            })
+            .collect();
+        for c in 0..n {
+            let p = (c..n)
+                .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
+                .unwrap();
+            a.swap(c, p);
+            let piv = a[c][c];
+            for v in a[c].iter_mut() {
+                *v /= piv;
+            }
+            for r in 0..n {
+                if r != c {
+                    let f = a[r][c];
+                    let row_c = a[c].clone();
+                    for (v, w) in a[r].iter_mut().zip(&row_c) {
+                        *v -= f * w;
+                    }
+                }
+            }
+        }
+        (0..n)
+            .map(|j| (0..n).map(|i| a[i][n + j].abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn the_floor_cap_is_eps_times_the_condition_number_of_the_tangent() {
+        // Hager's estimate of ‖K⁻¹‖₁ against the dense inverse, on cantilevers whose
+        // condition spans 1e4 .. 1e17 (κ ~ EA·L²/EI · n² and ~ n⁴).
+        for (n, ea) in [(8usize, 1e4), (8, 1e15), (64, 1e4)] {
+            let model = cantilever(n, ea);
+            let mut ws = Workspace::new(&model);
+            let state = vec![0.0; model.n_dofs()];
+            ws.assemble(&state);
+            ws.factorize().unwrap();
+            let estimate = ws.condition_estimate().unwrap();
+            let cap = ws.floor_cap();
+            // the dense K on the free dofs, from the stored upper triangle
+            let nf = model.n_free();
+            let mut k = vec![vec![0.0; nf]; nf];
+            let pattern = model.pattern();
+            for j in 0..nf {
+                for p in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+                    let i = pattern.row_idx[p];
+                    k[i][j] = ws.values[p];
+                    k[j][i] = ws.values[p];
+                }
+            }
+            let k_norm = (0..nf)
+                .map(|j| (0..nf).map(|i| k[i][j].abs()).sum::<f64>())
+                .fold(0.0, f64::max);
+            let kappa = k_norm * dense_inverse_norm1(&k);
+            println!("n = {n}, EA = {ea:e}: κ₁ = {kappa:.3e}, Hager {estimate:.3e}, cap {cap:.3e}");
+            // Hager's estimate is a lower bound, here within a factor 2 of the exact value
+            assert!(estimate <= kappa * (1.0 + 1e-6), "{estimate} > {kappa}");
+            assert!(estimate >= 0.5 * kappa, "{estimate} < {kappa} / 2");
+            let expected = MIN_FLOOR_CAP.max(ROUNDOFF_FACTOR * f64::EPSILON * estimate);
+            assert_eq!(cap, expected);
+        }
+    }
 }
