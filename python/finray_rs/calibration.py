@@ -297,7 +297,7 @@ def calibrate(frames: Sequence[Frame], test: PushTest, unknowns: Sequence[str], 
         nonlocal n_solves
         n_solves += 1
         f = make(dict(zip(names, np.exp(x))))
-        return _predicted(frames, simulate(f, test, travels, **options))
+        return _predicted(frames, simulate(f, test, list(travels), **options))
 
     def residual(x: np.ndarray) -> np.ndarray:
         r = (predict(x) - obs) / sig
@@ -317,7 +317,7 @@ def calibrate(frames: Sequence[Frame], test: PushTest, unknowns: Sequence[str], 
         cache[x.tobytes()] = np.column_stack(cols)
         return cache[x.tobytes()]
 
-    def observable(J: np.ndarray) -> np.ndarray:
+    def observable(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(singular values, right singular vectors) of the weighted sensitivity, or raise."""
         _, s, vt = np.linalg.svd(J, full_matrices=False)
         # a direction is blind when its sensitivity is round-off next to the others', or when

@@ -223,21 +223,22 @@ def grasp(gripper: Gripper, obj: _Body, *, travel: float, steps: int = 20, **opt
     # follow the points that tightly (a large object's contact sliding along the skin), 10×
     # and 100× looser (the contact default), the one used kept in the result
     tols = [options.pop("skin_tol")] if "skin_tol" in options else [gripper.skin_tol * f for f in (1, 10, 100)]
-    first: ConvergenceError | None = None
+    error: ConvergenceError | None = None
     for tol in tols:
         try:
             sol = solve_contact(gripper.model, [obj], surface=gripper.surface, travel=travel, steps=steps,
                                 base_motion=gripper.base_motion(), skin_tol=tol, **options)
         except SelfContactError as e:
-            raise _name_the_fingers(gripper, e) from e
+            err = _name_the_fingers(gripper, e)
+            raise err from e
         except ConvergenceError as e:
-            first = first or e
+            error = error or e
             continue
         out = _metrics(gripper, obj, sol)
         out.skin_tol = tol
         return out
-    assert first is not None
-    raise first
+    assert error is not None
+    raise error
 
 
 def _name_the_fingers(gripper: Gripper, e: SelfContactError) -> SelfContactError:
@@ -390,15 +391,15 @@ def hold_force(closed: GraspSolution, *, direction: Sequence[float] = (0.0, 1.0)
     # the closing's skin-point placement, then 10× and 100× looser where a pull path stops
     # while a point still sticks (the settle iteration failing to follow the points)
     tols = [options.pop("skin_tol")] if "skin_tol" in options else [closed.skin_tol * f for f in (1, 10, 100)]
-    first: ConvergenceError | None = None
+    error: ConvergenceError | None = None
     for tol in tols:
         try:
             return _hold_search(closed, d, pre, max_force, steps, rel_step, rtol, preload_steps,
                                 dict(options, skin_tol=tol))
         except ConvergenceError as e:
-            first = first or e
-    assert first is not None
-    raise first
+            error = error or e
+    assert error is not None
+    raise error
 
 
 def _hold_search(closed: GraspSolution, d: np.ndarray, pre: np.ndarray, max_force: float, steps: int,

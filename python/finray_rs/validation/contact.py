@@ -209,18 +209,19 @@ def make_reference(path: str, sizes=(0.0005, 0.00025), scenes=PRESS_SCENES, trav
 
     from .continuum import versions
 
+    solved: dict[str, dict] = {}
     out = {"command": "python -m finray_rs.validation.contact", "element": "P2 triangle, SVK plane stress",
            "contact": "frictionless rigid cylinder, node-to-surface, exact (active set)",
-           "versions": versions(), "sizes": list(sizes), "scenes": {}}
+           "versions": versions(), "sizes": list(sizes), "scenes": solved}
     for radius, junction in scenes:
         name = f"R{round(1e3 * radius)}-C{junction}"
-        out["scenes"][name] = {}
+        solved[name] = {}
         for size in sizes:
-            out["scenes"][name][repr(size)] = press_cylinder({}, size=size, radius=radius, junction=junction,
-                                                             travels=travels)
+            res = press_cylinder({}, size=size, radius=radius, junction=junction, travels=travels)
+            solved[name][repr(size)] = res
             with open(path, "w") as fh:
                 json.dump(out, fh, indent=1)
-            print(f"{name} size {size:g}: {out['scenes'][name][repr(size)]['time_solve_s']} s", flush=True)
+            print(f"{name} size {size:g}: {res['time_solve_s']} s", flush=True)
     return out
 
 
