@@ -94,7 +94,11 @@ def test_small_travel_force_is_the_linear_compliance_of_the_junction():
     fx, fy = sol.force()[-1]
     assert fx == pytest.approx(want, rel=2e-3)
     assert abs(fy) < 1e-2 * fx
-    assert [p.node for p in sol.points(len(sol) - 1)] == [finger.node(2)]
+    # one contact point, at the foot of the skin on the cylinder: beside C2 by about
+    # (R + h/2) θ, θ the rotation of C2 (the skin turns under the load)
+    (p,) = sol.points(len(sol) - 1)
+    theta = sol.displacements[-1][finger.node(2), 2]
+    assert abs(p.s - finger.nodes[finger.node(2), 1]) <= 2 * (0.010 + 0.0005) * abs(theta) + 1e-12
 
 
 def test_work_of_the_body_equals_the_strain_energy():
@@ -193,3 +197,67 @@ def test_self_contact_is_found_independently_of_the_solver():
     below = np.zeros_like(u)
     below[finger.node(1), 1] = -0.02
     assert first_self_contact(finger, below[None]).kind == "below-base"
+
+
+def test_a_frictionless_free_object_slides_to_the_fingers_most_compliant_height():
+    """Two default fingers (8 el/seg, opening 25 mm) close 20 mm on a free frictionless
+    10 mm cylinder placed at C2's height. Frictionless, the object is in neutral equilibrium
+    along the parallel skins until it carries force; then it slides to where the skin's foot
+    is most compliant (Maxwell: the horizontal force on the object is ½λ²·dc/dy, c the
+    horizontal compliance of the skin at the contact height), ~9.7 mm above C2, and stays
+    there (a maximum of c is stable), not expelled. References: c(y) from plain load-control
+    solves of one finger (its vertex by a parabola through the three largest nodal values),
+    the object's force and moment balance from the returned contact forces (numpy), and the
+    same closing in twice as many steps."""
+    from finray_rs.grasp import Gripper, grasp
+
+    finger = fr.FinRay(elems_per_segment=8)
+    g = Gripper(finger, opening=0.025)
+    obj = Circle(0.010, y=0.0288, free=True)
+    closed = grasp(g, obj, travel=0.020, steps=20)
+    sol = closed.solution
+    assert closed.travel[-1] == pytest.approx(0.020, abs=1e-15)
+    # the object's balance: no load, so the contact forces on it cancel, and each passes
+    # through its centre (frictionless circle)
+    for k in range(len(sol)):
+        pts = sol.points(k)
+        f = sum((p.force_vector for p in pts), np.zeros(2))
+        scale = max(1e-6, closed.squeeze[k])
+        assert np.allclose(f, 0.0, atol=1e-8 * scale)
+        c = sol.poses[k, 0, :2]
+        m = sum((p.position[0] - c[0]) * p.force_vector[1] - (p.position[1] - c[1]) * p.force_vector[0] for p in pts)
+        assert abs(m) <= 1e-9 * scale * 0.01
+        assert sol.residuals[k] <= 1e-8
+    # each finger: supports and contact forces cancel (internal forces in numpy)
+    free = ~g.model.description()["supports"]
+    for k in (len(sol) // 2, len(sol) - 1):
+        support = np.where(free, 0.0, g.model.internal_force(sol.displacements[k]))
+        for finger_id, nodes in ((0, slice(0, g.n_right)), (1, slice(g.n_right, None))):
+            fc = sum((p.force_vector for p in sol.points(k) if g.finger_of(p.element) == finger_id), np.zeros(2))
+            assert np.allclose(support[nodes, :2].sum(axis=0) + fc, 0.0, atol=1e-7 * np.abs(fc).max())
+    # the compliance maximum of the contact side from plain load-control solves
+    n = len(finger.nodes)
+    side = np.flatnonzero(np.abs(finger.nodes[:, 0]) < 1e-12)
+    side = side[np.argsort(finger.nodes[side, 1])]
+    comp = []
+    for j in side:
+        loads = np.zeros((n, 3))
+        loads[j, 0] = 1e-4
+        u = finger.model.solve(loads, increments=1).displacements
+        comp.append((u[-1] if u.ndim == 3 else u)[j, 0] / 1e-4)
+    i = int(np.argmax(comp))
+    a, b, _ = np.polyfit(finger.nodes[side[i - 1:i + 2], 1], comp[i - 1:i + 2], 2)
+    y_max = -b / (2 * a)
+    first = int(np.flatnonzero(closed.squeeze > 0)[0])
+    assert closed.squeeze[first] < 0.05 * closed.squeeze[-1]
+    assert abs(closed.pose[first, 1] - y_max) <= 2e-4
+    assert np.all(np.abs(closed.pose[first:, 1] - y_max) <= 1e-3)
+    assert np.all(np.diff(closed.squeeze[first:]) > 0)
+    # the same squeeze and pose with twice the steps (closest-point contact: no path
+    # dependence from skin-point placement)
+    fine = grasp(g, obj, travel=0.020, steps=40)
+    for k, t in enumerate(closed.travel):
+        j = int(np.argmin(np.abs(fine.travel - t)))
+        assert fine.travel[j] == pytest.approx(t, abs=1e-15)
+        assert abs(fine.squeeze[j] - closed.squeeze[k]) <= 1e-9 * max(1.0, closed.squeeze[k])
+        assert abs(fine.pose[j, 1] - closed.pose[k, 1]) <= 1e-9

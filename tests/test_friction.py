@@ -72,3 +72,28 @@ def test_sticking_states_match_a_load_control_solve_under_the_contact_forces(col
         loads[N_EL] = (fx, fy, 0.0)
         ref = model.solve(loads, increments=20)
         assert np.allclose(ref.displacements, slide.displacements[k], atol=1e-9 * L)
+
+
+def test_large_friction_steps_reach_the_travel_with_the_fine_step_answer():
+    """The default finger pressed at C3 by a 20 mm cylinder with μ = 0.5 to 10 mm: 5 steps
+    used to stop at 9.6 mm (the friction states cycled); now the sliding points follow the
+    foot of the skin on the cylinder, and 5 steps land within the friction path's first-order
+    step dependence (|F| of 5 and 20 steps differ from 40 steps by 1.1e-5 and 2.7e-6)."""
+    from finray_rs.contact import Circle
+
+    finger = fr.FinRay(elems_per_segment=4)
+    y = finger.nodes[finger.node(3), 1]
+
+    def press(steps):
+        cyl = Circle(0.020, x=-0.0005 - 0.020, y=y, motion=(1.0, 0.0), friction=0.5)
+        return solve_contact(finger, [cyl], travel=0.010, steps=steps)
+
+    coarse, fine, finer = press(5), press(20), press(40)
+    assert coarse.travel[-1] == pytest.approx(0.010, abs=1e-15)
+    f5, f20, f40 = (np.linalg.norm(s.force()[-1]) for s in (coarse, fine, finer))
+    # the step dependence shrinks with the step (first order), and 5 steps are within it
+    assert abs(f20 - f40) < abs(f5 - f40) <= 5e-5 * f40
+    for s in (coarse, fine):
+        for k in range(1, len(s)):
+            for p in s.points(k):
+                assert p.force >= 0.0 and abs(p.tangential_force) <= 0.5 * p.force * (1 + 1e-9) + 1e-12

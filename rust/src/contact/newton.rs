@@ -34,6 +34,7 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use super::measure::{measure, pose_constant, pose_variable, to_body, to_body_plain};
 use super::selfcheck::SelfContact;
 use super::shapes::Pose;
+use super::skin::Foot;
 use super::solve::{ContactPoint, ContactProblem};
 use crate::assembly::{assemble_with_floor, NO_SLOT};
 use crate::control::{NewtonOptions, Workspace, ROUNDOFF_FACTOR};
@@ -350,6 +351,48 @@ fn embed<const N: usize>(d: &super::dual::D2<N>) -> Scalar {
     s
 }
 
+impl Scalar {
+    fn zero() -> Self {
+        Self {
+            v: 0.0,
+            g: [0.0; NV],
+            h: [[0.0; NV]; NV],
+        }
+    }
+}
+
+/// The value and the derivatives over the first `n` variables of `s` (the others held).
+fn truncate<const N: usize>(s: &super::dual::D2<N>, n: usize) -> Scalar {
+    let mut out = Scalar::zero();
+    out.v = s.v;
+    for i in 0..n {
+        out.g[i] = s.g[i];
+        for j in 0..n {
+            out.h[i][j] = s.h[i][j];
+        }
+    }
+    out
+}
+
+/// Condense the last variable (ξ) out of `g` at its stationary point: value, gradient and
+/// the Schur complement φ_vv − φ_vξ φ_ξv / φ_ξξ over the first `n` variables into `out`.
+/// None if φ_ξξ ≤ 0.
+fn condense<const N: usize>(g: &super::dual::D2<N>, n: usize, out: &mut Scalar) -> Option<()> {
+    let x = N - 1;
+    let hxx = g.h[x][x];
+    if !(hxx > 0.0) {
+        return None;
+    }
+    out.v = g.v;
+    for i in 0..n {
+        out.g[i] = g.g[i];
+        for j in 0..n {
+            out.h[i][j] = g.h[i][j] - g.h[i][x] * g.h[x][j] / hxx;
+        }
+    }
+    Some(())
+}
+
 /// The model dof of each of the 6 element dofs of surface element `k`.
 fn element_dof_ids(nodes: [usize; 2]) -> [usize; 6] {
     let [na, nb] = nodes;
@@ -365,16 +408,26 @@ fn element_dof_ids(nodes: [usize; 2]) -> [usize; 6] {
 
 impl<'m> ContactProblem<'m> {
     /// Gap (and slip) of the material skin point ξ of surface element `k` against `body`,
-    /// with derivatives over the element dofs and, for a free body, its pose.
+    /// with derivatives over the element dofs and, for a free body, its pose. With `project`
+    /// the point sits at the foot of its element's gap (see [`Self::project_points`]): the gap
+    /// is g*(v) = min_ξ φ(v, ξ) over the dofs and pose v, with ∇g* = φ_v (the envelope
+    /// theorem) and the Hessian condensed over ξ, ∇²g* = φ_vv − φ_vξ φ_ξv / φ_ξξ, so the point
+    /// slides along the skin inside Newton's own linearization. The slip stays that of the
+    /// material point at ξ (its force direction; the coupling of its Hessian through ξ*(v) is
+    /// dropped, which slows Newton on sliding points and changes no converged state). Where
+    /// φ_ξξ ≤ 0 (no strict minimum) the material point's gap is used.
+    #[allow(clippy::too_many_arguments)]
     fn evaluate(
         &self,
         body: usize,
         k: usize,
         xi: f64,
+        project: bool,
         state: &[f64],
         poses: &[Pose],
         reference: &Reference,
     ) -> (Scalar, Option<Scalar>) {
+        const NX: usize = NV + 1;
         let p = self.element_dofs(k, state);
         let kin = &self.kins[k];
         let b = &self.bodies[body].body;
@@ -382,7 +435,29 @@ impl<'m> ContactProblem<'m> {
             let xr = kin.position(&self.element_dofs(k, reference.state), xi);
             to_body_plain(xr, &reference.poses[body])
         });
-        if self.free_slot[body].is_some() {
+        let project = project && xi > 0.0 && xi < 1.0;
+        let free = self.free_slot[body].is_some();
+        if project {
+            let mut g = Scalar::zero();
+            let slip;
+            let ok = if free {
+                let x = kin.point_dofs_xi::<NX>(&p, xi);
+                let y = to_body(&x, &pose_variable::<NX>(&poses[body], 6));
+                let m = measure(&y, b, y_ref);
+                slip = m.slip.as_ref().map(|s| truncate(s, NV));
+                condense(&m.gap, NV, &mut g)
+            } else {
+                let x = kin.point_dofs_xi::<7>(&p, xi);
+                let y = to_body(&x, &pose_constant::<7>(&poses[body]));
+                let m = measure(&y, b, y_ref);
+                slip = m.slip.as_ref().map(|s| truncate(s, 6));
+                condense(&m.gap, 6, &mut g)
+            };
+            if ok.is_some() {
+                return (g, slip);
+            }
+        }
+        if free {
             let x = kin.point_dofs::<NV>(&p, xi);
             let y = to_body(&x, &pose_variable::<NV>(&poses[body], 6));
             let m = measure(&y, b, y_ref);
@@ -393,6 +468,247 @@ impl<'m> ContactProblem<'m> {
             let m = measure(&y, b, y_ref);
             (embed(&m.gap), m.slip.as_ref().map(embed))
         }
+    }
+
+    /// Is skin point `sp` kept at the foot of its element's gap (a frictionless body, or a
+    /// point sliding on a friction body; a sticking point is a material point)?
+    pub(super) fn projected(&self, sp: &SkinPoint) -> bool {
+        self.closest_point
+            .load(std::sync::atomic::Ordering::Relaxed)
+            && (self.bodies[sp.body].body.friction == 0.0 || matches!(sp.status, Status::Slip(_)))
+    }
+
+    /// The reference stiffness of the free bodies' pose unknowns (the contact-stiffness scale
+    /// r [N/m] for translations, r · size² [N·m/rad] for rotations): the floor of their
+    /// equilibration in the dense solve.
+    fn pose_floor(&self, nq: usize) -> Vec<f64> {
+        let size = self.model.size();
+        (0..nq)
+            .map(|l| {
+                if l % 3 == 2 {
+                    self.r * size * size
+                } else {
+                    self.r
+                }
+            })
+            .collect()
+    }
+
+    /// Does body `b` turn without any resistance (a frictionless circle: every contact force
+    /// passes through its centre)?
+    pub(super) fn turns_freely(&self, b: usize) -> bool {
+        let body = &self.bodies[b].body;
+        body.friction == 0.0 && matches!(body.shape, super::shapes::Shape::Circle { .. })
+    }
+
+    /// The surface elements that meet at model node `node`, each with the end (0, 1) there.
+    fn elements_at(&self, node: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let els = self.model.elements();
+        self.surface
+            .elements
+            .iter()
+            .enumerate()
+            .filter_map(move |(k, se)| {
+                let e = els[se.element].nodes.iter().position(|&n| n == node)?;
+                Some((k, e))
+            })
+    }
+
+    /// The slope of the gap to `body` along surface element `k` at its end `end`, taken into
+    /// the element (negative: the gap falls into it).
+    fn inward_slope(
+        &self,
+        k: usize,
+        end: usize,
+        state: &[f64],
+        poses: &[Pose],
+        body: usize,
+    ) -> (f64, f64) {
+        let p = self.element_dofs(k, state);
+        let d = self.kins[k].gap_along(&p, end as f64, &self.bodies[body].body, &poses[body]);
+        (d.v, if end == 0 { d.g[0] } else { -d.g[0] })
+    }
+
+    /// Closest-point contact for frictionless bodies. Along the skin the gap is C¹ (the skin
+    /// normal at a node is the node's rotation for both its elements), so where the skin
+    /// touches a body it does so at a local minimum of the gap along the skin, and each
+    /// minimum gets one contact point, at its foot:
+    /// - a surface node from which the gap falls into one of its elements is no contact
+    ///   candidate (it is returned in the mask, per body × surface node); if it carries force
+    ///   or penetrates, a point in the falling element takes over its force;
+    /// - every skin point moves to the foot of the gap along its element, following it into
+    ///   the neighbouring element where the foot runs out of its own; one whose foot ends at a
+    ///   node that is a minimum hands its force to that node;
+    /// - two points that meet in one foot merge.
+    ///
+    /// Friction bodies keep material points (their stick is a material condition).
+    pub(super) fn project_points(
+        &self,
+        state: &[f64],
+        poses: &[Pose],
+        lam: &mut Multipliers,
+    ) -> Vec<bool> {
+        const MAX_HOPS: usize = 16;
+        let els = self.model.elements();
+        let nn = lam.n_nodes;
+        let mut excluded = vec![false; self.bodies.len() * nn];
+        for (b, mb) in self.bodies.iter().enumerate() {
+            if mb.body.friction != 0.0
+                || !self
+                    .closest_point
+                    .load(std::sync::atomic::Ordering::Relaxed)
+            {
+                continue;
+            }
+            for (j, &(node, k0, _)) in self.surface.nodes.iter().enumerate() {
+                let far =
+                    2.0 * els[self.surface.elements[k0].element].geometry.l0 + self.kins[k0].offset;
+                let mut falling: Option<(usize, usize, f64)> = None;
+                let mut gap = f64::INFINITY;
+                for (k, e) in self.elements_at(node) {
+                    let (g, slope) = self.inward_slope(k, e, state, poses, b);
+                    gap = g;
+                    if slope < 0.0 && falling.map_or(true, |f| slope < f.2) {
+                        falling = Some((k, e, slope));
+                    }
+                }
+                let Some((k, e, _)) = falling else { continue };
+                if gap > far {
+                    continue;
+                }
+                excluded[b * nn + j] = true;
+                let l = lam.nodes[b * nn + j];
+                if l[0] > 0.0 || gap < 0.0 {
+                    lam.nodes[b * nn + j] = [0.0, 0.0];
+                    lam.points.push(SkinPoint {
+                        body: b,
+                        k,
+                        xi: e as f64,
+                        lambda: [l[0].max(0.0), 0.0],
+                        status: Status::Stick,
+                    });
+                }
+            }
+        }
+        let mut gone = vec![false; lam.points.len()];
+        for i in 0..lam.points.len() {
+            let sp = lam.points[i];
+            let b = &self.bodies[sp.body].body;
+            if !self.projected(&sp) {
+                continue;
+            }
+            let pose = &poses[sp.body];
+            let (mut k, mut xi) = (sp.k, sp.xi);
+            let mut came_from = usize::MAX;
+            let mut to_node = None;
+            for _ in 0..MAX_HOPS {
+                let p = self.element_dofs(k, state);
+                match self.kins[k].foot(&p, xi, b, pose) {
+                    Foot::Interior(x) => {
+                        xi = x;
+                        break;
+                    }
+                    Foot::End(end) => {
+                        let node = els[self.surface.elements[k].element].nodes[end];
+                        // the surface element across that node, if the gap keeps falling in it
+                        let next = self
+                            .elements_at(node)
+                            .filter(|&(k2, _)| k2 != k && k2 != came_from)
+                            .find(|&(k2, e2)| {
+                                self.inward_slope(k2, e2, state, poses, sp.body).1 < 0.0
+                            });
+                        match next {
+                            Some((k2, e2)) => {
+                                came_from = k;
+                                k = k2;
+                                xi = e2 as f64;
+                            }
+                            None => {
+                                to_node = Some(node);
+                                break;
+                            }
+                        }
+                    }
+                }
+            }
+            let sp = &mut lam.points[i];
+            match to_node {
+                Some(node) => {
+                    let j = self
+                        .surface
+                        .nodes
+                        .iter()
+                        .position(|&(n, _, _)| n == node)
+                        .expect("an end of a surface element is a surface node");
+                    let at = sp.body * nn + j;
+                    if lam.nodes[at] == [0.0, 0.0] {
+                        lam.node_status[at] = sp.status;
+                    }
+                    lam.nodes[at][0] += sp.lambda[0];
+                    lam.nodes[at][1] += sp.lambda[1];
+                    excluded[at] = false;
+                    gone[i] = true;
+                }
+                None => {
+                    sp.k = k;
+                    sp.xi = xi;
+                }
+            }
+        }
+        // A skin lying on a body within one element can dip at two minima of its gap; one
+        // point between them jumps from one to the other between iterates. Every other
+        // penetrating minimum of an element that holds a projected point gets a point too.
+        let mut extra = Vec::new();
+        for (i, sp) in lam.points.iter().enumerate() {
+            if gone[i] || !self.projected(sp) {
+                continue;
+            }
+            let p = self.element_dofs(sp.k, state);
+            let b = &self.bodies[sp.body].body;
+            for (x, g) in self.kins[sp.k].local_minima(&p, b, &poses[sp.body]) {
+                let taken = lam
+                    .points
+                    .iter()
+                    .chain(&extra)
+                    .any(|o| o.body == sp.body && o.k == sp.k && (o.xi - x).abs() < 0.05);
+                if g < 0.0 && !taken {
+                    extra.push(SkinPoint {
+                        body: sp.body,
+                        k: sp.k,
+                        xi: x,
+                        lambda: [0.0, 0.0],
+                        status: Status::Stick,
+                    });
+                }
+            }
+        }
+        gone.resize(lam.points.len() + extra.len(), false);
+        lam.points.extend(extra);
+        // points of one body that met in the same foot: one keeps the sum of their forces
+        for i in 0..lam.points.len() {
+            if gone[i] {
+                continue;
+            }
+            for j in i + 1..lam.points.len() {
+                let (a, c) = (lam.points[i], lam.points[j]);
+                if !gone[j]
+                    && a.body == c.body
+                    && a.k == c.k
+                    && (a.xi - c.xi).abs() <= 1e-9
+                    && a.status == c.status
+                {
+                    lam.points[i].lambda[0] += c.lambda[0];
+                    lam.points[i].lambda[1] += c.lambda[1];
+                    gone[j] = true;
+                }
+            }
+        }
+        let mut idx = 0;
+        lam.points.retain(|_| {
+            idx += 1;
+            !gone[idx - 1]
+        });
+        excluded
     }
 
     /// Every candidate at `state` with the bodies at `poses`: each surface node and each
@@ -421,7 +737,11 @@ impl<'m> ContactProblem<'m> {
                     return;
                 }
             }
-            let (gap, slip) = self.evaluate(body, k, xi, state, poses, reference);
+            let project = match site {
+                Site::Point(i) => self.projected(&lam.points[i]),
+                Site::Node(_) => false,
+            };
+            let (gap, slip) = self.evaluate(body, k, xi, project, state, poses, reference);
             min_gaps[body] = min_gaps[body].min(gap.v);
             list.push(Candidate {
                 body,
@@ -472,6 +792,7 @@ impl<'m> ContactProblem<'m> {
         let mut a = vec![0.0; nf];
         let gap_tol = tol_gap * size;
         for it in 0..=opts.max_iter {
+            let excluded = self.project_points(state, poses, lam);
             let fint_floor = assemble_with_floor(model, state, &mut ws.fint, &mut ws.values);
             ws.assembled = false;
             let Candidates {
@@ -487,6 +808,11 @@ impl<'m> ContactProblem<'m> {
             for (i, c) in cands.iter().enumerate() {
                 let [ln, _] = lam.get(c.body, c.site);
                 let g = c.gap.v;
+                if let Site::Node(j) = c.site {
+                    if excluded[c.body * lam.n_nodes + j] {
+                        continue;
+                    }
+                }
                 let enters = if !hysteresis {
                     ln - self.r * g > 0.0
                 } else if ln != 0.0 {
@@ -797,12 +1123,43 @@ impl<'m> ContactProblem<'m> {
                 }
                 rhs[j] = -rhs[j];
             }
+            // A frictionless circle's rotation has no stiffness and no load (every force
+            // passes through its centre): its row and column are round-off, which the
+            // equilibration would scale up to unit size. It is held (Δangle = 0).
+            // An unloaded free body that touches but carries no force yet is held for this
+            // iteration: its pose has no stiffness at zero force (a frictionless body between
+            // parallel skins is in neutral equilibrium along them), so its update would be
+            // set by round-off; once its points carry force its pose is free again.
+            let hold = |l: usize, d: &mut DMatrix<f64>, rhs: &mut DVector<f64>| {
+                for j in 0..n {
+                    d[(l, j)] = 0.0;
+                    d[(j, l)] = 0.0;
+                }
+                d[(l, l)] = 1.0;
+                rhs[l] = 0.0;
+            };
+            for (b, slot) in self.free_slot.iter().enumerate() {
+                if let Some(s) = slot {
+                    let unforced = self.body_load(b, t) == [0.0; 3]
+                        && active.iter().all(|&(i, _)| {
+                            let c = &cands[i];
+                            c.body != b || lam.get(c.body, c.site)[0] == 0.0
+                        });
+                    if unforced {
+                        for j in 0..3 {
+                            hold(3 * s + j, &mut d, &mut rhs);
+                        }
+                    } else if self.turns_freely(b) {
+                        hold(3 * s + 2, &mut d, &mut rhs);
+                    }
+                }
+            }
             let z = if n == 0 {
                 DVector::zeros(0)
             } else if unsym {
                 smoothed_solve_general(&d, &rhs)
             } else {
-                smoothed_solve_symmetric(&d, &rhs).0
+                smoothed_solve_symmetric(&d, &rhs, &self.pose_floor(nq)).0
             };
             let (dq, dlam) = (z.rows(0, nq).into_owned(), z.rows(nq, m).into_owned());
             // Δu = −a − Z Δq + Y Δλ
@@ -898,8 +1255,11 @@ impl<'m> ContactProblem<'m> {
                     &kuq_cols,
                     &zs,
                 );
+                // a point whose force converged to a round-off negative (≥ −force_tol) carries
+                // none: it is not reported
                 let contacts = active
                     .iter()
+                    .filter(|&&(i, _)| lam.get(cands[i].body, cands[i].site)[0] >= 0.0)
                     .map(|&(i, st)| {
                         self.point(&cands[i], state, poses, reference, lam, st == Status::Stick)
                     })
@@ -1029,7 +1389,7 @@ impl<'m> ContactProblem<'m> {
         } else {
             sm.clone()
         };
-        let (_, neg, _) = smoothed_solve_symmetric(&sym, &DVector::zeros(n));
+        let (_, neg, _) = smoothed_solve_symmetric(&sym, &DVector::zeros(n), &self.pose_floor(nq));
         // rank of the constraint Jacobian over (u, q) (translations and rotations scaled by
         // the model size), from its Gram matrix
         let m = rows.len();
@@ -1154,9 +1514,16 @@ impl Row {
 
 /// A congruence scaling that equilibrates the diagonal of a symmetric matrix (its inertia is
 /// unchanged): 1/√|a_ii|, or 1/√(row max) where the diagonal vanishes.
-fn symmetric_scaling(a: &DMatrix<f64>) -> Vec<f64> {
+/// `floor[i]` bounds the diagonal used from below (a reference stiffness for the rows of a
+/// body's pose, whose stiffness vanishes with its contact forces: a row of round-off must not
+/// be scaled up to unit size).
+fn symmetric_scaling(a: &DMatrix<f64>, floor: &[f64]) -> Vec<f64> {
     (0..a.nrows())
         .map(|i| {
+            let f = floor.get(i).copied().unwrap_or(0.0);
+            if f > 0.0 {
+                return 1.0 / a[(i, i)].abs().max(f).sqrt();
+            }
             let d = a[(i, i)].abs();
             let rmax = a.row(i).iter().fold(0.0f64, |x, v| x.max(v.abs()));
             let v = if d > 1e-12 * rmax { d } else { rmax };
@@ -1175,9 +1542,13 @@ fn symmetric_scaling(a: &DMatrix<f64>) -> Vec<f64> {
 /// singular; a direction with no stiffness and no load (a frictionless circle's rotation)
 /// gets no update. At the converged state, where the right-hand side vanishes, the smoothing
 /// changes nothing. Returns (solution, negative eigenvalues, zero eigenvalues).
-fn smoothed_solve_symmetric(a: &DMatrix<f64>, rhs: &DVector<f64>) -> (DVector<f64>, usize, usize) {
+fn smoothed_solve_symmetric(
+    a: &DMatrix<f64>,
+    rhs: &DVector<f64>,
+    floor: &[f64],
+) -> (DVector<f64>, usize, usize) {
     let n = a.nrows();
-    let t = symmetric_scaling(a);
+    let t = symmetric_scaling(a, floor);
     let mut s = a.clone();
     for i in 0..n {
         for j in 0..n {

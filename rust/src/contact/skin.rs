@@ -125,6 +125,15 @@ impl Surface {
     }
 }
 
+/// Where the gap along an element is smallest (see [`SkinKinematics::foot`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Foot {
+    /// an interior local minimum at ξ
+    Interior(f64),
+    /// the gap keeps decreasing out of the element at this end (0: node 1, 1: node 2)
+    End(usize),
+}
+
 /// The fixed data of one element needed for its skin kinematics.
 #[derive(Clone, Copy, Debug)]
 pub struct SkinKinematics {
@@ -230,6 +239,42 @@ impl SkinKinematics {
         self.point(&v)
     }
 
+    /// The skin point as AD numbers over the element's six dofs (variables 0..6) and ξ (the
+    /// last variable, `N − 1`); the variables between are left for the caller (a body's pose).
+    pub fn point_dofs_xi<const N: usize>(&self, p: &[f64; 6], xi: f64) -> [D2<N>; 2] {
+        let mut v = [D2::<N>::constant(0.0); 7];
+        for i in 0..6 {
+            v[i] = D2::variable(p[i], i);
+        }
+        v[6] = D2::variable(xi, N - 1);
+        self.point(&v)
+    }
+
+    /// The foot of the gap along the element from ξ₀: the local minimum of g(ξ) reached by a
+    /// descent from ξ₀ (Newton where d²g/dξ² > 0, else a quarter-element step downhill), or
+    /// the end of the element it runs out of.
+    pub fn foot(&self, p: &[f64; 6], xi0: f64, body: &Body, pose: &Pose) -> Foot {
+        let mut xi = xi0.clamp(0.0, 1.0);
+        for _ in 0..60 {
+            let d = self.gap_along(p, xi, body, pose);
+            let (d1, d2) = (d.g[0], d.h[0][0]);
+            if (xi == 0.0 && d1 >= 0.0) || (xi == 1.0 && d1 <= 0.0) {
+                return Foot::End(xi as usize);
+            }
+            let step = if d2 > 0.0 {
+                (-d1 / d2).clamp(-0.25, 0.25)
+            } else {
+                -0.25 * d1.signum()
+            };
+            let next = (xi + step).clamp(0.0, 1.0);
+            if (next - xi).abs() <= 1e-14 {
+                return Foot::Interior(next);
+            }
+            xi = next;
+        }
+        Foot::Interior(xi)
+    }
+
     /// Gap and its first two ξ-derivatives at fixed dofs (cheap: one variable).
     pub fn gap_along(&self, p: &[f64; 6], xi: f64, body: &Body, pose: &Pose) -> D2<1> {
         let mut v = [D2::<1>::constant(0.0); 7];
@@ -255,11 +300,19 @@ impl SkinKinematics {
     /// (0, 1) where dg/dξ = 0 with d²g/dξ² > 0 and the smallest gap. Four subintervals are
     /// scanned for a sign change of dg/dξ, then refined by Newton safeguarded by bisection.
     pub fn interior_minimum(&self, p: &[f64; 6], body: &Body, pose: &Pose) -> Option<(f64, f64)> {
+        self.local_minima(p, body, pose)
+            .into_iter()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// Every interior local minimum (ξ, gap) of the gap along the element found by the scan
+    /// of [`Self::interior_minimum`].
+    pub fn local_minima(&self, p: &[f64; 6], body: &Body, pose: &Pose) -> Vec<(f64, f64)> {
         const SUB: usize = 4;
         let samples: Vec<D2<1>> = (0..=SUB)
             .map(|k| self.gap_along(p, k as f64 / SUB as f64, body, pose))
             .collect();
-        let mut best: Option<(f64, f64)> = None;
+        let mut found = Vec::new();
         for k in 0..SUB {
             let (ga, gb) = (samples[k].g[0], samples[k + 1].g[0]);
             // a sign change of dg/dξ from − to + (a zero at a sample belongs to both sides)
@@ -288,13 +341,9 @@ impl SkinKinematics {
                 }
                 xi = next;
             }
-            let g = self.gap_along(p, xi, body, pose).v;
-            match best {
-                Some((_, gb)) if gb <= g => {}
-                _ => best = Some((xi, g)),
-            }
+            found.push((xi, self.gap_along(p, xi, body, pose).v));
         }
-        best
+        found
     }
 }
 

@@ -225,6 +225,9 @@ pub struct ContactProblem<'m> {
     prescribed: Vec<(usize, f64)>,
     /// the state to start from (default: the undeformed one) and its multipliers
     start: Option<(Vec<f64>, Option<Multipliers>)>,
+    /// are skin points kept at the foot of their element's gap (closest-point contact for
+    /// frictionless bodies and sliding points)? Off for a step retried with material points
+    pub(super) closest_point: std::sync::atomic::AtomicBool,
 }
 
 impl<'m> ContactProblem<'m> {
@@ -285,6 +288,7 @@ impl<'m> ContactProblem<'m> {
             self_check: None,
             prescribed: Vec::new(),
             start: None,
+            closest_point: std::sync::atomic::AtomicBool::new(true),
         })
     }
 
@@ -414,8 +418,46 @@ impl<'m> ContactProblem<'m> {
     /// search along every element's skin; where an interior minimum of the gap penetrates by
     /// more than the allowed overlap a material point is inserted there and Newton resumes.
     /// Points that carried no force at the start of the step are dropped first.
+    /// One converged state at travel `t` ([`Self::settle_with`]): with closest-point contact
+    /// first; where that fails, the step is retried from the same start with material skin
+    /// points placed after each Newton solve (a skin lying on a curved body over a whole
+    /// element dips at several shallow minima, between which a closest point can jump).
     #[allow(clippy::too_many_arguments)]
     fn settle(
+        &self,
+        ws: &mut Workspace,
+        state: &mut [f64],
+        poses: &mut [Pose],
+        lam: &mut Multipliers,
+        reference: &Reference,
+        t: f64,
+        ctl: &ContactControl,
+    ) -> std::result::Result<Converged, StepFailure> {
+        let (state0, poses0, lam0) = (state.to_vec(), poses.to_vec(), lam.clone());
+        self.closest_point
+            .store(true, std::sync::atomic::Ordering::Relaxed);
+        let first = self.settle_with(ws, state, poses, lam, reference, t, ctl);
+        match first {
+            Err(StepFailure::Supported { .. } | StepFailure::Unheld { .. }) | Ok(_) => first,
+            Err(_) => {
+                state.copy_from_slice(&state0);
+                poses.copy_from_slice(&poses0);
+                *lam = lam0;
+                // (keeping material points for the rest of the path after a failure was
+                // tried: on the long wrapped press it cut the steps ten times as often)
+                self.closest_point
+                    .store(false, std::sync::atomic::Ordering::Relaxed);
+                let second = self.settle_with(ws, state, poses, lam, reference, t, ctl);
+                self.closest_point
+                    .store(true, std::sync::atomic::Ordering::Relaxed);
+                // the first failure names the step's trouble if the retry fails too
+                second.or(first)
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn settle_with(
         &self,
         ws: &mut Workspace,
         state: &mut [f64],
@@ -528,6 +570,8 @@ impl<'m> ContactProblem<'m> {
             return fail(e, ContactPath::default());
         }
         let model = self.model;
+        self.closest_point
+            .store(true, std::sync::atomic::Ordering::Relaxed);
         let mut ws = Workspace::new(model);
         let mut path = ContactPath::default();
         let (start, lam0) = self
