@@ -103,25 +103,21 @@ def test_sensitivities_match_central_differences_of_independent_forward_solves()
         np.testing.assert_allclose(base.dforce[j], fdf, rtol=0, atol=1e-6 * np.linalg.norm(base.dforce[j]))
 
 
-def test_forward_model_is_the_limit_of_the_contact_solve():
+def test_forward_model_is_the_contact_solve():
     """The estimator's forward model is the contact solve with its skin points at the minima
-    of their gaps; solve_contact leaves a point where the overlap beside it stays below
-    skin_tol. As skin_tol shrinks, solve_contact's markers and force approach the forward
-    model's (measured: 5.5e-6 m / 0.3 % at the default 1e-6 m, 2.8e-7 m / 1.7e-4 at 1e-9 m)."""
+    of their gaps. solve_contact places a frictionless body's points at the closest points of
+    the skin as well (docs/contact.md), so the two agree whatever skin_tol (before that, it
+    left a point where the overlap beside it stayed below skin_tol: 5.5e-6 m / 0.3 % apart at
+    the default)."""
     finger = fr.FinRay()
     est = estimator("default")
     fw = est.forward(0.012)
-    diffs = []
     for skin_tol in (None, 1e-9):
         sol = solve_contact(finger, [cylinder(finger)], travel=0.012, steps=12, skin_tol=skin_tol,
                             tol=1e-10, tol_disp=1e-10)
         ref = sol.displacements[-1][est.markers, :2]
-        diffs.append((np.abs(fw.markers - ref).max(),
-                      np.linalg.norm(fw.force - sol.force()[-1]) / np.linalg.norm(fw.force)))
-    (d0, f0), (d1, f1) = diffs
-    assert d0 < 1e-5 and f0 < 1e-2
-    assert d1 < 5e-7 and f1 < 5e-4
-    assert d1 < d0 / 5 and f1 < f0 / 5
+        assert np.abs(fw.markers - ref).max() < 1e-10
+        assert np.linalg.norm(fw.force - sol.force()[-1]) < 1e-8 * np.linalg.norm(fw.force)
 
 
 def test_noisy_markers_are_covered_by_the_reported_covariance():
