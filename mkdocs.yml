@@ -17,6 +17,7 @@ nav:
   - Export and CAD: export.md
   - Validation: validation.md
   - Validation at every point: validation_points.md
+  - Contact against the continuum: validation_contact.md
   - Benchmarks: benchmarks/bench.md
 not_in_nav: |
   benchmarks/profile.md

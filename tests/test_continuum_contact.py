@@ -52,3 +52,24 @@ def test_the_continuum_pressed_by_a_cylinder_matches_the_elastica(nx):
         # measured (nx = 100 / 200 / 400): 0.53 / 0.23 / 0.10 % at worst over the three travels
         assert abs(xc - a) <= L / (4 * nx) + 1e-4, (t, xc, a)
         assert f == pytest.approx(p, rel=0.01), (t, f, p)
+
+
+def test_the_beam_press_against_the_stored_continuum_reference():
+    """The paper model's press (8 el/seg) against the stored continuum (docs/validation_contact.md):
+    before the finger collapses (travel ≤ 15 mm) it is 3–6 % softer, the model error it has at
+    point loads too, and the contact region's ends agree to 2 mm. A drift of either model
+    (or of the contact solve) beyond that fails here."""
+    import json
+    from importlib import resources
+
+    import finray_rs as fr
+    from finray_rs.validation.contact import compare
+
+    ref = json.loads((resources.files("finray_rs.validation") / "contact_reference.json").read_text())
+    rows = [r for r in compare(ref, lambda: fr.FinRay(elems_per_segment=8), travels=(0.005, 0.010, 0.015))]
+    assert {r["scene"] for r in rows} == {"R10-C2", "R10-C3", "R20-C2", "R20-C3"}
+    for r in rows:
+        assert -0.075 < r["rel_error"] < -0.02, r
+        assert r["continuum_error"] < 0.01 * r["continuum"], r
+        (a, b), (c, d) = r["region_continuum"], r["region_beam"]
+        assert abs(a - c) < 2e-3 and abs(b - d) < 2e-3, r

@@ -263,9 +263,12 @@ def compare(reference: dict, finger_factory, *, travels=PRESS_TRAVELS) -> list[d
         fine = by_size[sizes[0]]
         coarse = by_size[sizes[1]] if len(sizes) > 1 else None
         beam = beam_press(finger_factory(), fine["radius"], fine["junction"], travels=travels)
+        def at(res, t):
+            return next(x for x in res["results"] if abs(x["travel"] - t) <= 1e-12)
+
         for j, t in enumerate(travels):
-            c = fine["results"][j]
-            err = abs(c["push"] - coarse["results"][j]["push"]) if coarse else float("nan")
+            c = at(fine, t)
+            err = abs(c["push"] - at(coarse, t)["push"]) if coarse else float("nan")
             f, regions = beam[j]
             ends = (min(a for a, _ in regions), max(b for _, b in regions)) if regions else None
             rows.append({"scene": name, "travel": t, "continuum": c["push"], "continuum_error": err,
