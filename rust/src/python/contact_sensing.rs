@@ -7,18 +7,11 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::{Mutex, MutexGuard};
 
-use super::{array2, rows, to_py_err, PyModel};
+use super::sensing::{err, shape_err, stream_frames};
+use super::{array2, rows, PyModel};
 use crate::contact::sensing::{ContactEstimate, ContactEstimator, SensingOptions};
 use crate::contact::{Body, Motion, MovingBody, Pose, SkinElement, Surface};
 use crate::error::Error;
-
-fn err(py: Python<'_>, e: Error) -> PyErr {
-    to_py_err(py, &e, None, None)
-}
-
-fn shape_err(e: numpy::ndarray::ShapeError) -> PyErr {
-    pyo3::exceptions::PyRuntimeError::new_err(e.to_string())
-}
 
 /// Force sensing through contact (see `finray_rs.contact_sensing.ContactForceEstimator`).
 /// Calls on one estimator are serialized by a mutex (its warm start).
@@ -251,18 +244,7 @@ impl PyContactEstimator {
         py: Python<'py>,
         frames: PyReadonlyArray3<'_, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let a = frames.as_array();
-        let (_, m, c) = a.dim();
-        if c != 2 {
-            return Err(err(
-                py,
-                Error::InvalidInput(format!(
-                    "frames must have shape (k, n_markers, 2), got {:?}",
-                    a.shape()
-                )),
-            ));
-        }
-        let flat: Vec<f64> = a.iter().copied().collect();
+        let (flat, _, m) = stream_frames(py, &frames, "n_markers")?;
         let slices: Vec<&[f64]> = flat.chunks(2 * m).collect();
         let mut times = Vec::new();
         let (res, n, np) = super::detach_interruptible(py, || {

@@ -13,12 +13,33 @@ use crate::control::NewtonOptions;
 use crate::error::Error;
 use crate::inverse::{Estimate, Estimator, InverseOptions, LoadLocation};
 
-fn shape_err(e: numpy::ndarray::ShapeError) -> PyErr {
+pub(super) fn shape_err(e: numpy::ndarray::ShapeError) -> PyErr {
     pyo3::exceptions::PyRuntimeError::new_err(e.to_string())
 }
 
-fn err(py: Python<'_>, e: Error) -> PyErr {
+pub(super) fn err(py: Python<'_>, e: Error) -> PyErr {
     to_py_err(py, &e, None, None)
+}
+
+/// A stream of observation frames (k, m, 2) [m], flattened frame by frame: (values, k, m);
+/// another shape is a named error (`what` names the middle axis).
+pub(super) fn stream_frames(
+    py: Python<'_>,
+    frames: &PyReadonlyArray3<'_, f64>,
+    what: &str,
+) -> PyResult<(Vec<f64>, usize, usize)> {
+    let a = frames.as_array();
+    let (k, m, c) = a.dim();
+    if c != 2 {
+        return Err(err(
+            py,
+            Error::InvalidInput(format!(
+                "frames must have shape (k, {what}, 2), got {:?}",
+                a.shape()
+            )),
+        ));
+    }
+    Ok((a.iter().copied().collect(), k, m))
 }
 
 fn indices(py: Python<'_>, v: &[i64], what: &str) -> PyResult<Vec<usize>> {
@@ -264,18 +285,7 @@ impl PyForceEstimator {
         py: Python<'py>,
         frames: PyReadonlyArray3<'_, f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let a = frames.as_array();
-        let (k, m, c) = a.dim();
-        if c != 2 {
-            return Err(err(
-                py,
-                Error::InvalidInput(format!(
-                    "frames must have shape (k, n_obs, 2), got {:?}",
-                    a.shape()
-                )),
-            ));
-        }
-        let flat: Vec<f64> = a.iter().copied().collect();
+        let (flat, k, m) = stream_frames(py, &frames, "n_obs")?;
         let slices: Vec<&[f64]> = flat.chunks(2 * m).collect();
         let mut times = vec![0.0; k];
         let (res, n, np) = py.detach(|| {
