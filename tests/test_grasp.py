@@ -111,10 +111,14 @@ def test_a_grasp_continued_from_its_midpoint_equals_one_run(gripper, closed):
 def test_hold_force_is_where_every_contact_slides(closed, hold):
     h = hold
     assert h.limit == "slip"
-    last = h.solution.points(len(h.solution) - 1)
     mu = closed.obj.friction
-    for p in last:
+    # at the onset every contact point slides; the state before it still has a sticking point,
+    # and the hold force lies between their pulls
+    for p in h.solution.points(h.onset):
         assert abs(p.tangential_force) == pytest.approx(mu * p.force, rel=1e-3)
+    before = h.solution.points(h.onset - 1)
+    assert any(abs(p.tangential_force) < mu * p.force * (1 - 1e-3) for p in before)
+    assert h.solution.travel[h.onset - 1] <= h.force <= h.solution.travel[h.onset]
     # the object balances the pull at every state of the pull path
     assert np.allclose(h.solution.wrenches[:, 0, 1], -h.solution.travel, atol=1e-8)
     assert h.bracket[0] <= h.force <= h.bracket[1] and h.error < 0.01 * h.force
@@ -230,3 +234,45 @@ def test_required_friction_brackets_the_friction_of_a_measured_hold(gripper, clo
     assert not any(held for mu, held in r.trials if mu <= r.bracket[0])
     with pytest.raises(ContactError, match="not held even"):
         required_friction(gripper, closed.obj, travel=0.020, pull=50.0, mu_max=0.6, atol=0.1)
+
+
+def test_a_finger_against_a_rigid_jaw():
+    # A Fin-Ray closing on a free cylinder against a flat rigid jaw: the jaw does not deform
+    # (every node moves with it), the object rests on the jaw's skin, and the whole force
+    # path closes: the finger's base and the jaw take equal and opposite x forces.
+    from finray_rs.grasp import RigidJaw
+
+    jaw = RigidJaw(height=0.1, thickness=0.002, elements=40)
+    g = Gripper(fr.FinRay(elems_per_segment=4), opening=0.024, other=jaw)
+    cyl = Circle(0.010, x=0.0015, y=Y_C2, friction=0.5, free=True)  # nearer the finger: it touches first
+    closed = grasp(g, cyl, travel=0.016, steps=16)
+    sol = closed.solution
+    n_r = g.n_right
+    jaw_nodes = slice(n_r, None)
+    for k in range(len(sol)):
+        # rigid: each jaw node moved by travel / 2 toward the object, nothing else
+        assert np.allclose(sol.displacements[k, jaw_nodes, 0], 0.5 * sol.travel[k], atol=1e-12)
+        assert np.allclose(sol.displacements[k, jaw_nodes, 1:], 0.0, atol=1e-12)
+        # the finger's supports and the jaw's balance through the object (it carries no load);
+        # the jaw's supports take exactly its contact forces
+        r_finger, r_jaw = sol.reactions[k, :n_r, :2].sum(axis=0), sol.reactions[k, jaw_nodes, :2].sum(axis=0)
+        scale = max(1e-3, closed.squeeze[k])
+        assert np.allclose(r_finger + r_jaw, 0.0, atol=1e-7 * scale)
+        on_jaw = [p for p in sol.points(k) if g.finger_of(p.element) == 1]
+        assert np.allclose(r_jaw + sum((p.force_vector for p in on_jaw), np.zeros(2)), 0.0, atol=1e-7 * scale)
+    last = sol.points(len(sol) - 1)
+    on_jaw = [p for p in last if g.finger_of(p.element) == 1]
+    assert on_jaw and closed.squeeze[-1] > 0.5
+    # the object rests on the jaw's skin: its centre is R + thickness/2 from the jaw's line
+    jaw_x = -0.012 + 0.5 * sol.travel[-1]
+    assert sol.poses[-1, 0, 0] - jaw_x == pytest.approx(0.010 + 0.001, abs=1e-7)
+    for p in last:
+        assert abs(p.tangential_force) <= 0.5 * p.force * (1 + 1e-9) + 1e-12
+    # the finger alone takes the whole closing: it squeezes harder than one of a mirrored pair
+    pair = grasp(Gripper(fr.FinRay(elems_per_segment=4), opening=0.024), Circle(0.010, y=Y_C2, friction=0.5, free=True),
+                 travel=0.016, steps=16)
+    assert closed.squeeze[-1] > 1.5 * pair.squeeze[-1]
+    with pytest.raises(ModelError, match="RigidJaw"):
+        Gripper(jaw, opening=0.024)
+    with pytest.raises(ModelError, match="thickness"):
+        RigidJaw(thickness=-1.0)

@@ -77,6 +77,9 @@ def add_grasp(sub) -> None:
                         "of C2 and C3, mu = 0.5): grasp_study.md and grasp_study.csv")
     p.add_argument("--only", default=None, metavar="STUDY",
                    help="with --study: one study (crossbeams, top-angle, inclination or connection)")
+    p.add_argument("--max-elems", type=bounded_int(2, MAX_ELEMS), default=32, metavar="N",
+                   help="with --study: a case whose squeeze or hold force misses the 0.5 %% target on --elems "
+                        "is run again with twice the elements per segment, up to N (default 32)")
 
 
 def _progress(text: str) -> None:
@@ -280,22 +283,24 @@ def _study_command(args: Namespace) -> int:
             return error(f"--only {args.only!r}: the studies are {', '.join(paper_studies())}")
     t0 = time.perf_counter()
     cases = grasp_study(only, mu=args.mu, travel=1e-3 * args.travel, steps=args.steps,
-                        elems_per_segment=args.elems, quiet=not sys.stderr.isatty())
+                        elems_per_segment=args.elems, max_elems=args.max_elems, quiet=not sys.stderr.isatty())
     dt = time.perf_counter() - t0
     os.makedirs(args.out, exist_ok=True)
     table = grasp_study_table(cases)
     text = (f"# The design studies on a grasp (μ = {args.mu:g}, {args.travel:g} mm of closing, "
-            f"{args.elems} elements per segment)\n\nEach design as a mirrored gripper on a free cylinder; "
+            f"{args.elems} elements per segment, refined up to {args.max_elems} where a force misses its target)"
+            f"\n\nEach design as a mirrored gripper on a free cylinder; "
             f"contact sides 2R + 4 mm apart at zero travel. {len(cases)} cases in {dt:.1f} s.\n\n{table}\n")
     with open(os.path.join(args.out, "grasp_study.md"), "w") as fh:
         fh.write(text)
     with open(os.path.join(args.out, "grasp_study.csv"), "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["study", "design", "radius_mm", "height_mm", "squeeze_N", "squeeze_mesh_error_N", "hold_N",
+        w.writerow(["study", "design", "radius_mm", "height_mm", "elems_per_segment", "squeeze_N", "squeeze_mesh_error_N", "hold_N",
                     "hold_error_N", "hold_mesh_error_N", "contact_length_mm", "wrap_deg", "peak_pressure_N_per_mm",
                     "drawn_in_mm", "drawn_in_mesh_error_mm", "status"])
         for c in cases:
-            w.writerow([c.study, c.label, f"{1e3 * c.radius:g}", f"{1e3 * c.height:g}", f"{c.squeeze:.6g}",
+            w.writerow([c.study, c.label, f"{1e3 * c.radius:g}", f"{1e3 * c.height:g}", c.elems_per_segment,
+                        f"{c.squeeze:.6g}",
                         f"{c.squeeze_mesh_error:.3g}", f"{c.hold:.6g}", f"{c.hold_error:.3g}",
                         f"{c.hold_mesh_error:.3g}", f"{1e3 * c.contact_length:.6g}",
                         f"{math.degrees(c.wrap_angle):.6g}", f"{1e-3 * c.peak_pressure:.6g}",

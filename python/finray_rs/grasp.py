@@ -41,7 +41,8 @@ from .errors import ConvergenceError, ModelError
 from .model import Model
 from .selfcontact import SelfContactError
 
-__all__ = ["Gripper", "GraspSolution", "HoldForce", "RequiredFriction", "grasp", "hold_force", "required_friction"]
+__all__ = ["Gripper", "GraspSolution", "HoldForce", "RequiredFriction", "RigidJaw", "grasp", "hold_force",
+           "required_friction"]
 
 
 def _finger_model(finger) -> Model:
@@ -51,6 +52,42 @@ def _finger_model(finger) -> Model:
     return model
 
 
+class RigidJaw:
+    """A flat rigid jaw, for one side of a :class:`Gripper` (``Gripper(finger, opening,
+    other=RigidJaw(...))``): a straight plate on the contact side's line (x = 0 before the
+    gripper places it) from y = 0 to ``height`` [m], ``thickness`` [m] thick (its skin lies
+    thickness/2 from the line, as a finger's contact side does), in ``elements`` segments whose
+    every node is supported, so it moves only with its jaw and its supports' reactions are the
+    jaw force. (The segments carry the contact points; their stiffness never enters.)
+
+    An unloaded free object that the jaw reaches before the finger is pushed with zero force,
+    which the contact solve cannot settle (it stops with ``ConvergenceError``): place the object
+    so that the finger touches it first, e.g. nearer the finger than the jaw."""
+
+    def __init__(self, height: float = 0.1, thickness: float = 0.002, elements: int = 40):
+        height, thickness = float(height), float(thickness)
+        if not (np.isfinite(height) and height > 0 and np.isfinite(thickness) and thickness > 0):
+            raise ModelError(f"RigidJaw needs a finite height > 0 and thickness > 0, got {height}, {thickness}")
+        if isinstance(elements, bool) or not isinstance(elements, (int, np.integer)) or not 1 <= elements <= 10_000:
+            raise ModelError(f"RigidJaw elements must be an int in 1..10000, got {elements!r}")
+        self.height, self.thickness, self.n_elements = height, thickness, int(elements)
+        self.nodes = np.column_stack([np.zeros(elements + 1), np.linspace(0.0, height, elements + 1)])
+        self.elements = np.column_stack([np.arange(elements), np.arange(1, elements + 1)])
+        self.model = self._model(shear=False)
+
+    def _model(self, shear: bool) -> Model:
+        """The jaw as a model (every dof supported); ``shear``: with a shear rigidity, to sit in
+        one model with a Timoshenko finger."""
+        n = len(self.nodes)
+        width = 0.01  # out of plane; any value: only the skin offset √(12 I/A)/2 is used
+        A, I = width * self.thickness, width * self.thickness ** 3 / 12
+        return Model(self.nodes, self.elements, E=1e9, A=A, I=I, shear=1e9 * A if shear else None,
+                     supports=np.ones((n, 3), dtype=bool))
+
+    def __repr__(self) -> str:
+        return f"RigidJaw(height={self.height:.6g} m, thickness={self.thickness:.6g} m, {self.n_elements} elements)"
+
+
 class Gripper:
     """Two fingers face to face, their contact sides ``opening`` [m] apart (skin to skin
     minus the skins' offsets: the distance between the two contact-side centerlines).
@@ -58,7 +95,8 @@ class Gripper:
     Args:
         finger: the right finger (:class:`finray_rs.FinRay` or :class:`finray_rs.JointFinRay`).
         opening: distance [m] between the two contact-side centerlines at zero travel, > 0.
-        other: the left finger (default: the same design), mirrored about x = 0.
+        other: the left finger (default: the same design), mirrored about x = 0, or a
+            :class:`RigidJaw`.
 
     Attributes:
         model: one :class:`finray_rs.Model` holding both fingers (right finger's nodes
@@ -71,9 +109,13 @@ class Gripper:
         if not (np.isfinite(opening) and opening > 0):
             raise ModelError(f"opening must be finite and > 0, got {opening}")
         other = finger if other is None else other
+        if isinstance(finger, RigidJaw):
+            raise ModelError("the right finger must be a finger; a RigidJaw goes in other=")
+        timoshenko = _finger_model(finger).description()["shear"] is not None
         parts = []
         for f, sign in ((finger, 1.0), (other, -1.0)):
-            d = _finger_model(f).description()
+            # a rigid jaw takes the finger's beam theory, so both sit in one model
+            d = (f._model(shear=timoshenko) if isinstance(f, RigidJaw) else _finger_model(f)).description()
             nodes = d["nodes"].copy()
             nodes[:, 0] = sign * nodes[:, 0] + sign * 0.5 * opening
             s = contact_surface(f)
@@ -261,14 +303,21 @@ def _name_the_fingers(gripper: Gripper, e: SelfContactError) -> SelfContactError
 
 @dataclass
 class HoldForce:
-    """The largest pull a grasp resists: ``force`` [N] along ``direction``; ``error`` [N] its
-    estimated error: the larger of the search's resolution (the last pull with an equilibrium
-    and the first without, ``bracket``) and the step error of the friction path (the change
-    of the hold force when the pull steps are doubled: Coulomb's slip is integrated step by
-    step, so the history of partial slip converges to first order in the step).
-    ``limit``: "slip" (every contact point slides at the last state, |λt| = μλn) or
-    "max_force" (the grasp held the largest pull tried); ``solution``: the pull path of the
-    finest pass (travel = pull force [N])."""
+    """The largest pull a grasp resists: ``force`` [N] along ``direction``, the pull at which
+    every contact point first slides (|λt| = μλn: the onset of gross slip; the path may go on
+    a little with every point sliding while the object wedges, but the object then moves).
+    ``error`` [N]: its estimated error, the larger of the resolution (``bracket``: the last
+    state of the pull path with a sticking point and the first with none; the onset is
+    interpolated between them on the sticking points' friction reserve) and the step error of
+    the friction path (the change of the hold force when the pull steps are doubled: Coulomb's
+    slip is integrated step by step, so the history of partial slip converges to first order in
+    the step). ``limit``: "slip"; "limit point" (the grasp became unstable before every point
+    slid — the object rolls or levers out, say — and ``force`` is the pull of the last stable
+    state, ``error`` the whole bracket and the step change); or "max_force" (the grasp held
+    the largest pull tried);
+    ``solution``: the pull path of the finest pass (travel = pull force [N]); ``onset`` the
+    index of its first state with every point sliding, or its first unstable one (-1 with
+    "max_force")."""
 
     force: float
     bracket: tuple[float, float]
@@ -276,33 +325,66 @@ class HoldForce:
     limit: str
     direction: np.ndarray
     solution: ContactSolution
+    onset: int = -1
 
     def __repr__(self) -> str:
         return f"HoldForce({self.force:.6g} ± {self.error:.2g} N, limit={self.limit!r})"
 
 
+#: a contact point slides when |λt| >= (1 - SLIDE_RTOL) μ λn
+SLIDE_RTOL = 1e-3
+
+
+def _reserve(points, mu: float) -> float:
+    """The largest friction reserve 1 − |λt| / (μ λn) over the loaded contact points of a state
+    (0 when every point slides; 1 with no loaded point: nothing holds the object)."""
+    r = [1.0 - abs(p.tangential_force) / (mu * p.force) for p in points if p.force > 0]
+    return max(max(r), 0.0) if r else 1.0
+
+
+def _onset(path: ContactSolution, mu: float):
+    """(k, F, lo, hi, limit): the first state k > 0 of a pull path where the grasp lets go,
+    the pull F there, and the bracket [pull_{k−1}, pull_k]; None when it never does.
+
+    ``limit`` "slip": every contact point slides at state k; F is interpolated linearly in the
+    friction reserve between states k − 1 and k. ``limit`` "limit point": state k is unstable
+    (a negative eigenvalue of the tangent: the pull path passed a maximum of the pull and
+    jumped); F is the pull of the last stable state k − 1. (State 0, the closed grasp, is not
+    tested for slip: points that slid while the object was drawn in stick again when the pull
+    reverses their sliding.)"""
+    prev = _reserve(path.points(0), mu) if len(path) else 1.0
+    for k in range(1, len(path)):
+        lo, hi = float(path.travel[k - 1]), float(path.travel[k])
+        if path.negative_eigenvalues[k] > path.negative_eigenvalues[0]:
+            return k, lo, lo, hi, "limit point"
+        r = _reserve(path.points(k), mu)
+        if r <= SLIDE_RTOL:
+            # the largest reserve falls to (about) zero between the two states
+            frac = min(prev / (prev - r), 1.0) if prev > r else 1.0
+            return k, lo + frac * (hi - lo), lo, hi, "slip"
+        prev = r
+    return None
+
+
 def _pull(closed: GraspSolution, start: ContactSolution, pulled: _Body, max_force: float, steps: int,
-          rtol: float, options: dict):
-    """One pull path from the last state of ``start``: (last pull with equilibrium, first
-    without, path, limit)."""
-    step = max_force / steps
+          min_step: float, options: dict) -> tuple[ContactSolution, bool]:
+    """One pull path from the last state of ``start`` up to ``max_force`` in ``steps`` equal
+    steps: (the path, whether it reached ``max_force``). A path that stops (no equilibrium
+    found down to ``min_step`` of a step) is returned as far as it converged."""
     try:
         path = solve_contact(closed.gripper.model, [pulled], surface=closed.gripper.surface, travel=max_force,
-                             steps=steps, start=start, min_step=rtol, **options)
+                             steps=steps, start=start, min_step=min_step, **options)
     except ConvergenceError as e:
         path = e.solution
         if path is None or len(path) == 0:
             raise
-        if not _all_sliding(path.points(len(path) - 1), closed.obj.friction):
-            raise
-        lo = float(path.travel[-1])
-        return lo, lo + rtol * step, path, "slip"
-    return max_force, np.inf, path, "max_force"
+        return path, False
+    return path, True
 
 
 def _all_sliding(points, mu: float) -> bool:
-    """Every contact point at the friction limit |λt| = μλn (to 1e-3 of it)."""
-    return all(abs(p.tangential_force) >= mu * p.force * (1 - 1e-3) - 1e-12 for p in points)
+    """Every contact point at the friction limit |λt| = μλn (to SLIDE_RTOL of it)."""
+    return all(abs(p.tangential_force) >= mu * p.force * (1 - SLIDE_RTOL) - 1e-12 for p in points)
 
 
 def _preloaded(closed: GraspSolution, preload: np.ndarray, steps: int, options: dict):
@@ -362,13 +444,16 @@ def hold_force(closed: GraspSolution, *, direction: Sequence[float] = (0.0, 1.0)
     ``preload_steps`` steps with the jaws held, and the pull then starts from that state. A grasp
     that slips under the preload alone holds nothing: hold force 0, ``limit="slip"``.
 
-    A coarse pass (``steps`` equal steps up to ``max_force`` [N], cut in halves where no
-    equilibrium is found) brackets the hold force F; two fine passes from the same closed
-    state then take steps of ``rel_step`` × F and twice that, up to 1.2 F: the fine one is the
-    answer, their difference its step error. Each pass resolves its limit to ``rtol`` of its
-    step. ``options`` go to :func:`finray_rs.contact.solve_contact`; skin points are placed as
-    in the closing (``closed.skin_tol``), and a search whose pull path stops while a point
-    still sticks is run again with them 10× and 100× looser.
+    The hold force is the onset of gross slip: the pull at which every contact point first
+    slides (see :class:`HoldForce`). A coarse pass (``steps`` equal steps up to ``max_force``
+    [N]) brackets it; two fine passes from the same closed state then take steps of
+    ``rel_step`` × F and twice that, up to 1.2 F: the fine one is the answer (the onset
+    interpolated in the friction reserve between its last state with a sticking point and its
+    first without), their difference its step error. Where a pass finds no equilibrium it cuts
+    its step, down to ``rtol`` of a step in the fine passes. ``options`` go to
+    :func:`finray_rs.contact.solve_contact`; skin points are placed as in the closing
+    (``closed.skin_tol``), and a search whose pull path stops while a point still sticks is
+    run again with them 10× and 100× looser.
 
     Raises:
         ModelError: the object is not free, or ``direction``/``max_force``/``preload`` are invalid.
@@ -407,21 +492,49 @@ def _hold_search(closed: GraspSolution, d: np.ndarray, pre: np.ndarray, max_forc
     """:func:`hold_force` at one skin-point placement."""
     loaded = _pull_start(closed, d, pre, preload_steps, options)
     if loaded is None:
-        return HoldForce(0.0, (0.0, 0.0), 0.0, "slip", d, closed.solution)
+        return HoldForce(0.0, (0.0, 0.0), 0.0, "slip", d, closed.solution, 0)
     start, pulled = loaded
-    lo, hi, path, limit = _pull(closed, start, pulled, max_force, steps, rtol, options)
-    if limit == "max_force" or lo == 0.0:
-        return HoldForce(lo, (lo, hi), 0.5 * (hi - lo), limit, d, path)
-    top = 1.2 * hi
+    mu = closed.obj.friction
+    # the coarse pass brackets the onset; where it stops before every point slides (Newton
+    # cannot follow the last stick-slip changes in its large steps), one step beyond its end
+    path, reached = _pull(closed, start, pulled, max_force, steps, 0.1, options)
+    hit = _onset(path, mu)
+    if hit is None:
+        if reached:
+            return HoldForce(max_force, (max_force, np.inf), 0.0, "max_force", d, path)
+        hi = float(path.travel[-1]) + max_force / steps
+    else:
+        hi = hit[3]
     n_fine = int(np.ceil(1.2 / rel_step))
-    lo_f, hi_f, path_f, limit_f = _pull(closed, start, pulled, top, n_fine, rtol, options)
-    lo_h, _, _, limit_h = _pull(closed, start, pulled, top, max(1, n_fine // 2), rtol, options)
-    if "max_force" in (limit_f, limit_h):
+    top = min(1.2 * hi, max_force)
+    while True:
+        found = []
+        for n in (n_fine, max(1, n_fine // 2)):
+            p, reached = _pull(closed, start, pulled, top, n, rtol, options)
+            h = _onset(p, mu)
+            if h is None and not reached:
+                e = ConvergenceError(
+                    f"the pull path stopped at {p.travel[-1]:.6g} N while a contact point still sticks (no "
+                    f"equilibrium found in steps of {rtol:g} × {top / n:.3g} N): not a slip of the whole grasp")
+                e.solution = p
+                raise e
+            found.append((p, h))
+        fine_hit, half_hit = found[0][1], found[1][1]
+        if fine_hit is not None and half_hit is not None:
+            break
+        if top < max_force:
+            # the coarse pass stopped early (its steps too large to get through), or the onset
+            # lies just beyond its bracket: the same number of fine steps up to a larger pull
+            top = min(1.5 * top, max_force)
+            continue
+        if fine_hit is None and half_hit is None:
+            return HoldForce(max_force, (max_force, np.inf), 0.0, "max_force", d, found[0][0])
         raise ConvergenceError(
-            f"the hold force search is inconsistent: a coarse pass slipped at {lo:.6g} N but a fine pass "
-            f"held {top:.6g} N")
-    error = max(0.5 * (hi_f - lo_f), abs(lo_f - lo_h))
-    return HoldForce(lo_f, (lo_f, hi_f), error, limit_f, d, path_f)
+            f"the hold force search is inconsistent: of a pass of {n_fine} steps up to {top:.6g} N and one of half "
+            "as many, one lets go and the other holds")
+    (path_f, (k_f, f_f, lo_f, hi_f, limit)), (_, (_, f_h, _, _, _)) = (found[0][0], fine_hit), (found[1][0], half_hit)
+    error = max(0.5 * (hi_f - lo_f) if limit == "slip" else hi_f - lo_f, abs(f_f - f_h))
+    return HoldForce(f_f, (lo_f, hi_f), error, limit, d, path_f, k_f)
 
 
 @dataclass
@@ -451,7 +564,8 @@ def required_friction(gripper: Gripper, obj: _Body, *, travel: float, pull: floa
 
     μ enters the closing and the pull, so each trial μ is a whole grasp: close with that μ,
     ramp on the preload, then pull to ``pull`` in ``pull_steps`` steps; it *holds* when every
-    step has an equilibrium. Bisection on μ in [0, ``mu_max``] to ``atol``: it assumes that a
+    step has an equilibrium with a sticking contact point (the hold force's onset of gross slip,
+    :class:`HoldForce`, is not reached). Bisection on μ in [0, ``mu_max``] to ``atol``: it assumes that a
     grasp that holds at μ holds at every larger μ (Coulomb's cone only grows), which the trials
     check (a held μ below a slipped one raises ``ConvergenceError``). About
     log2(``mu_max``/``atol``) grasps: ~11 at the defaults.
@@ -480,7 +594,11 @@ def required_friction(gripper: Gripper, obj: _Body, *, travel: float, pull: floa
         closed = grasp(gripper, obj.moved(friction=mu), travel=travel, steps=steps, **options)
         pulling = dict(options, skin_tol=options.get("skin_tol", closed.skin_tol))
         loaded = _pull_start(closed, d, pre, pull_steps, pulling)
-        ok = loaded is not None and _pull(closed, loaded[0], loaded[1], pull, pull_steps, 1e-5, pulling)[3] == "max_force"
+        ok = False
+        if loaded is not None:
+            path, reached = _pull(closed, loaded[0], loaded[1], pull, pull_steps, 1e-5, pulling)
+            # held: the whole pull has equilibria, and at none of them does every point slide
+            ok = reached and _onset(path, mu) is None
         if any(m < mu and held for m, held in trials if not ok) or any(m > mu and not held for m, held in trials if ok):
             raise ConvergenceError(f"the grasp held at a smaller μ than one it slipped at ({trials + [(mu, ok)]}): "
                                    "the hold is not monotone in μ here; no required friction is defined")

@@ -52,11 +52,21 @@ class GraspCase:
     squeeze_mesh_error: float = math.nan
     hold_mesh_error: float = math.nan
     drawn_in_mesh_error: float = math.nan
+    #: the mesh the numbers come from (elements per segment)
+    elems_per_segment: int = 0
 
 
 def grasp_case(study: str, label: str, params: dict, radius: float, height: float, *, travel: float = 0.020,
-               steps: int = 20, mu: float = 0.5, elems_per_segment: int = 4, max_pull: float = 10.0) -> GraspCase:
-    """Close a mirrored gripper of ``FinRay(**params)`` on the cylinder and measure it."""
+               steps: int = 20, mu: float = 0.5, elems_per_segment: int = 4, max_elems: int | None = None,
+               target: float = FORCE_TARGET, max_pull: float = 10.0) -> GraspCase:
+    """Close a mirrored gripper of ``FinRay(**params)`` on the cylinder and measure it.
+
+    The case runs on ``elems_per_segment`` and on half as many (the mesh error of the squeeze,
+    the hold force and the drawn-in distance: Richardson for second-order elements,
+    |F_h − F_2h| / 3). Where the squeeze's or the hold force's estimated error is above
+    ``target`` (relative; the hold force's search and step error counted too), the mesh is
+    doubled, up to ``max_elems`` (default: no refinement), and the finest pair is reported;
+    ``GraspCase.elems_per_segment`` says which mesh the numbers come from."""
     from . import FinRay
     from .contact import Circle
     from .errors import FinRayError
@@ -64,32 +74,56 @@ def grasp_case(study: str, label: str, params: dict, radius: float, height: floa
 
     t0 = time.perf_counter()
     case = GraspCase(study, label, radius, height, "ok")
+    top = elems_per_segment if max_elems is None else max(int(max_elems), elems_per_segment)
 
     def run(eps: int):
         g = Gripper(FinRay(elems_per_segment=eps, **params), opening=2 * radius + 0.004)
         closed = grasp(g, Circle(radius, y=height, friction=mu, free=True), travel=travel, steps=steps)
         return closed, hold_force(closed, max_force=max_pull, rel_step=0.02)
 
+    def fill(eps: int, closed, h) -> None:
+        case.elems_per_segment = eps
+        case.squeeze = float(closed.squeeze[-1])
+        case.hold, case.hold_error = h.force, h.error
+        case.contact_length = float(closed.contact_length[-1, 0])
+        case.wrap_angle = float(closed.wrap_angle[-1, 0])
+        case.peak_pressure = float(closed.peak_pressure[-1])
+        case.drawn_in = float(height - closed.pose[-1, 1])
+
+    def mesh_errors(closed, h, coarse, hc) -> None:
+        case.squeeze_mesh_error = abs(case.squeeze - float(coarse.squeeze[-1])) / 3
+        case.hold_mesh_error = abs(case.hold - hc.force) / 3
+        case.drawn_in_mesh_error = abs(case.drawn_in - float(height - coarse.pose[-1, 1])) / 3
+
+    def meets_target() -> bool:
+        hold_err = max(case.hold_error, case.hold_mesh_error)
+        return (case.squeeze_mesh_error <= target * abs(case.squeeze)
+                and hold_err <= target * abs(case.hold))
+
+    eps = elems_per_segment
     try:
-        closed, h = run(elems_per_segment)
+        fine = run(eps)
     except FinRayError as e:
         case.status = f"{type(e).__name__}: {e}"
         case.seconds = time.perf_counter() - t0
         return case
-    case.squeeze = float(closed.squeeze[-1])
-    case.hold, case.hold_error = h.force, h.error
-    case.contact_length = float(closed.contact_length[-1, 0])
-    case.wrap_angle = float(closed.wrap_angle[-1, 0])
-    case.peak_pressure = float(closed.peak_pressure[-1])
-    case.drawn_in = float(height - closed.pose[-1, 1])
-    if elems_per_segment >= 2:
+    fill(eps, *fine)
+    if eps >= 2:
         try:
-            coarse, hc = run(max(1, elems_per_segment // 2))
-            case.squeeze_mesh_error = abs(case.squeeze - float(coarse.squeeze[-1])) / 3
-            case.hold_mesh_error = abs(case.hold - hc.force) / 3
-            case.drawn_in_mesh_error = abs(case.drawn_in - float(height - coarse.pose[-1, 1])) / 3
+            mesh_errors(*fine, *run(max(1, eps // 2)))
         except FinRayError:
             pass
+    # refine while a force misses its target (a NaN estimate, the coarse case failed, refines too)
+    while 2 * eps <= top and not meets_target():
+        try:
+            finer = run(2 * eps)
+        except FinRayError as e:
+            case.status = f"ok on {eps} elements per segment; {2 * eps} failed: {type(e).__name__}: {e}"
+            break
+        coarse = fine
+        fine, eps = finer, 2 * eps
+        fill(eps, *fine)
+        mesh_errors(*fine, *coarse)
     case.seconds = time.perf_counter() - t0
     return case
 
@@ -121,23 +155,27 @@ def grasp_study(only: str | None = None, *, radii: Sequence[float] = RADII, heig
 def grasp_study_table(cases: Sequence[GraspCase]) -> str:
     """The cases as a Markdown table (mm, N, deg, N/mm)."""
     lines = [
-        "| study | design | R [mm] | y [mm] | squeeze [N] | hold force μ = 0.5 [N] | contact [mm] | wrap [deg] | "
-        "peak pressure [N/mm] | drawn in [mm] | status |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| study | design | R [mm] | y [mm] | el/seg | squeeze [N] | hold force μ = 0.5 [N] | contact [mm] | "
+        "wrap [deg] | peak pressure [N/mm] | drawn in [mm] | status |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in cases:
-        if c.status != "ok":
-            lines.append(f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | — | — | — | — | — | — | "
+        if not c.status.startswith("ok"):
+            lines.append(f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | — | — | — | — | — | — | — | "
                          f"{_short(c.status)} |")
             continue
         lines.append(
-            f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | {_force(c.squeeze, c.squeeze_mesh_error)} | "
+            f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | {c.elems_per_segment} | "
+            f"{_force(c.squeeze, c.squeeze_mesh_error)} | "
             f"{_force(c.hold, max(c.hold_error, c.hold_mesh_error) if math.isfinite(c.hold_mesh_error) else math.inf)} | "
             f"{1e3 * c.contact_length:.2f} | {math.degrees(c.wrap_angle):.1f} | "
-            f"{1e-3 * c.peak_pressure:.3f} | {1e3 * c.drawn_in:.2f} ± {_err(1e3 * c.drawn_in_mesh_error)} | ok |")
-    lines += ["", "± : the mesh error (Richardson from half the elements per segment, |F_h − F_2h| / 3; for the hold "
+            f"{1e-3 * c.peak_pressure:.3f} | {1e3 * c.drawn_in:.2f} ± {_err(1e3 * c.drawn_in_mesh_error)} | "
+            f"{_short(c.status)} |")
+    lines += ["", "el/seg: the mesh of the numbers (a case is refined, doubling the elements per segment up to "
+              "`--max-elems`, while its squeeze or hold force misses the target). "
+              "± : the mesh error (Richardson from half the elements per segment, |F_h − F_2h| / 3; for the hold "
               "force the larger of it and the search/step error); ? where the coarse case failed; ! where it is above "
-              f"the {100 * FORCE_TARGET:g} % target of a contact force (more elements per segment: `--elems`). Contact length, "
+              f"the {100 * FORCE_TARGET:g} % target of a contact force (a larger `--max-elems`). Contact length, "
               "wrap and peak pressure are shown without an error: the contact is often a point (length and wrap 0), "
               "and a line pressure's peak at a region's edge grows as the mesh is refined (docs/grasp.md)."]
     return "\n".join(lines)
