@@ -50,7 +50,7 @@ def test_grasp_draws_its_figures(tmp_path):
 def test_grasp_study_command_writes_its_tables(tmp_path):
     out = tmp_path / "s"
     assert main(["grasp", "--study", "--only", "connection", "--travel", "10", "--steps", "10", "--elems", "4",
-                 "--out", str(out)]) == 0
+                 "--max-elems", "4", "--out", str(out)]) == 0
     rows = list(csv.DictReader(open(out / "grasp_study.csv")))
     assert len(rows) == 8 and {r["design"] for r in rows} == {"rigid", "simple"}
     # the printed mesh error is the Richardson estimate from the same grasp on half the mesh

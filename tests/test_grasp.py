@@ -276,3 +276,26 @@ def test_a_finger_against_a_rigid_jaw():
         Gripper(jaw, opening=0.024)
     with pytest.raises(ModelError, match="thickness"):
         RigidJaw(thickness=-1.0)
+
+
+def test_a_grasp_study_case_refines_its_mesh_until_its_forces_meet_the_target():
+    # the default finger on R = 10 mm at C2, 10 mm of closing, against a target (1e-5) that 2
+    # elements per segment misses: refined up to 4, the case reports the 4-element grasp with
+    # the Richardson error of the (4, 2) pair, each number as a direct grasp on that mesh gives it
+    from finray_rs.grasp_study import grasp_case
+
+    kw = dict(travel=0.010, steps=10)
+    plain = grasp_case("crossbeams", "k = 4", {}, 0.010, Y_C2, elems_per_segment=2, target=1e-5, **kw)
+    refined = grasp_case("crossbeams", "k = 4", {}, 0.010, Y_C2, elems_per_segment=2, max_elems=4, target=1e-5, **kw)
+    f = {e: grasp(Gripper(fr.FinRay(elems_per_segment=e), opening=0.024),
+                  Circle(0.010, y=Y_C2, friction=0.5, free=True), **kw).squeeze[-1] for e in (1, 2, 4)}
+    assert plain.elems_per_segment == 2
+    assert plain.squeeze == pytest.approx(f[2], rel=1e-9)
+    assert plain.squeeze_mesh_error == pytest.approx(abs(f[2] - f[1]) / 3, rel=1e-6)
+    assert plain.squeeze_mesh_error > 1e-5 * plain.squeeze  # the premise: 2 el/seg misses the target
+    assert refined.elems_per_segment == 4 and refined.status == "ok"
+    assert refined.squeeze == pytest.approx(f[4], rel=1e-9)
+    assert refined.squeeze_mesh_error == pytest.approx(abs(f[4] - f[2]) / 3, rel=1e-6)
+    # at the default target (0.5 %) the 2-element case already meets it and is not refined
+    assert grasp_case("crossbeams", "k = 4", {}, 0.010, Y_C2, elems_per_segment=2, max_elems=4,
+                      **kw).elems_per_segment == 2
