@@ -14,6 +14,8 @@ import time
 from argparse import Namespace
 from typing import Any
 
+from .accuracy import FORCE_TARGET, Estimate, format_estimate
+
 __all__ = ["add_grasp", "grasp_command"]
 
 _EXAMPLES = """\
@@ -78,8 +80,8 @@ def add_grasp(sub) -> None:
     p.add_argument("--only", default=None, metavar="STUDY",
                    help="with --study: one study (crossbeams, top-angle, inclination or connection)")
     p.add_argument("--max-elems", type=bounded_int(2, MAX_ELEMS), default=32, metavar="N",
-                   help="with --study: a case whose squeeze or hold force misses the 0.5 %% target on --elems "
-                        "is run again with twice the elements per segment, up to N (default 32)")
+                   help="a grasp (with --study: a case) whose squeeze or hold force misses the 0.5 %% target on "
+                        "--elems is run again with twice the elements per segment, up to N (default 32)")
 
 
 def _progress(text: str) -> None:
@@ -89,8 +91,6 @@ def _progress(text: str) -> None:
 
 def grasp_command(args: Namespace) -> int:
     """Run ``finray grasp``; returns the exit code (0 ok, 1 a model/solver/output error)."""
-    import numpy as np
-
     from . import FinRay
     from ._cli_commands import _plot_check, error
     from .contact import Circle
@@ -114,55 +114,92 @@ def grasp_command(args: Namespace) -> int:
         return error(f"--weight must be >= 0 (it acts toward the fingertips), got {args.weight:g}")
     preload = (0.0, args.weight, 0.0)
     r = 1e-3 * args.radius
-    try:
-        finger = FinRay(**finger_kw, elems_per_segment=args.elems)
-        if args.at > finger.n_crossbeams:
-            return error(f"--at {args.at}: the finger has junctions C1..C{finger.n_crossbeams}")
-        y = float(finger.nodes[finger.node(args.at), 1])
-        opening = 1e-3 * args.opening if args.opening is not None else 2 * r + 0.004
+    probe = FinRay(**finger_kw, elems_per_segment=2)
+    if args.at > probe.n_crossbeams:
+        return error(f"--at {args.at}: the finger has junctions C1..C{probe.n_crossbeams}")
+    y = float(probe.nodes[probe.node(args.at), 1])
+    opening = 1e-3 * args.opening if args.opening is not None else 2 * r + 0.004
+    cyl = Circle(r, y=y, friction=args.mu, free=True)
+
+    def close_on(elems: int):
+        """(finger, gripper, closing, its time, hold at the final travel or the error)."""
+        finger = FinRay(**finger_kw, elems_per_segment=elems)
         gripper = Gripper(finger, opening=opening)
-        cyl = Circle(r, y=y, friction=args.mu, free=True)
         t0 = time.perf_counter()
         closed = grasp(gripper, cyl, travel=1e-3 * args.travel, steps=args.steps)
         t_close = time.perf_counter() - t0
+        _progress(f"hold force at {args.travel:g} mm on {elems} elements per segment")
+        t0 = time.perf_counter()
+        try:
+            h: Any = hold_force(closed, max_force=args.max_pull, preload=preload)
+        except FinRayError as e:
+            h = e
+        return finger, gripper, closed, t_close, (h, time.perf_counter() - t0)
+
+    # the mesh: --elems and half as many (Richardson for second-order elements, e ≈ |F_h − F_2h| / 3),
+    # doubled up to --max-elems while the squeeze or the hold force misses the 0.5 % target
+    elems = args.elems
+    try:
+        finger, gripper, closed, t_close, final = close_on(elems)
     except FinRayError as e:
         return error(f"the grasp did not close: {e}")
+    mesh_err = {"squeeze": math.nan, "hold": math.nan, "path": math.nan}
+
+    def estimate(coarse) -> None:
+        mesh_err["squeeze"] = abs(closed.squeeze[-1] - coarse[2].squeeze[-1]) / 3
+        both = (final[0], coarse[4][0])
+        mesh_err["hold"] = (abs(both[0].force - both[1].force) / 3 if not any(isinstance(h, Exception) for h in both)
+                            else math.nan)
+
+    _progress("mesh error estimate")
+    try:
+        estimate(close_on(max(1, elems // 2)))
+    except FinRayError:
+        pass
+
+    def misses() -> bool:
+        h = final[0]
+        hold_ok = isinstance(h, Exception) or max(mesh_err["hold"], h.error) <= FORCE_TARGET * abs(h.force)
+        return not (mesh_err["squeeze"] <= FORCE_TARGET * abs(closed.squeeze[-1]) and hold_ok)
+
+    while misses() and 2 * elems <= args.max_elems:
+        _progress(f"refining: {2 * elems} elements per segment")
+        coarse = (finger, gripper, closed, t_close, final)
+        try:
+            finger, gripper, closed, t_close, final = close_on(2 * elems)
+        except FinRayError:
+            break
+        elems *= 2
+        estimate(coarse)
     holds: list[tuple[float, Any, float]] = []
     travels = [args.travel] if args.hold_at is None else list(args.hold_at)
     for i, tr in enumerate(travels):
+        if abs(tr - args.travel) < 1e-9:
+            holds.append((tr, final[0], final[1]))
+            continue
         _progress(f"hold force {i + 1}/{len(travels)} at {tr:g} mm")
         try:
-            if abs(tr - args.travel) < 1e-9:
-                c = closed
-            else:
-                c = grasp(gripper, cyl, travel=1e-3 * tr, steps=max(1, round(args.steps * tr / args.travel)))
+            c = grasp(gripper, cyl, travel=1e-3 * tr, steps=max(1, round(args.steps * tr / args.travel)))
             t0 = time.perf_counter()
             h = hold_force(c, max_force=args.max_pull, preload=preload)
             holds.append((tr, h, time.perf_counter() - t0))
         except FinRayError as e:
             holds.append((tr, e, 0.0))
-    # the mesh error of the final squeeze and hold force: the same grasp on a mesh of half
-    # as many elements per segment, Richardson for second order: e ≈ |F_h − F_2h| / 3
-    _progress("mesh error estimate")
-    mesh_err = {"squeeze": math.nan, "hold": math.nan, "path": math.nan}
-    try:
-        coarse_f = FinRay(**finger_kw, elems_per_segment=args.elems // 2)
-        coarse = grasp(Gripper(coarse_f, opening=opening), cyl, travel=1e-3 * args.travel, steps=args.steps)
-        mesh_err["squeeze"] = abs(closed.squeeze[-1] - coarse.squeeze[-1]) / 3
-        final = [h for tr, h, _ in holds if abs(tr - args.travel) < 1e-9 and not isinstance(h, Exception)]
-        if final:
-            mesh_err["hold"] = abs(final[0].force - hold_force(coarse, max_force=args.max_pull, preload=preload).force) / 3
-            # the closing path: the same grasp in twice as many steps (friction is history-
-            # dependent, and contact points that migrate along the skin while they stick make
-            # the closing state depend on the steps)
-            _progress("closing-path error estimate")
+    if not isinstance(final[0], Exception):
+        # the closing path: the same grasp in 1.5× and 2× as many steps (friction is history-
+        # dependent, and contact points that migrate along the skin while they stick make the
+        # closing state depend on the steps)
+        _progress("closing-path error estimate")
+        try:
             spread = 0.0
             for n in sorted({(3 * args.steps) // 2, 2 * args.steps}):
                 other = grasp(gripper, cyl, travel=1e-3 * args.travel, steps=n)
-                spread = max(spread, abs(final[0].force - hold_force(other, max_force=args.max_pull, preload=preload).force))
+                spread = max(spread, abs(final[0].force - hold_force(other, max_force=args.max_pull,
+                                                                      preload=preload).force))
             mesh_err["path"] = spread
-    except FinRayError:
-        pass
+        except FinRayError:
+            pass
+    args.elems = elems  # the mesh of every number below
     needed = (_needed_friction(args, finger_kw, gripper, cyl, opening, preload) if args.friction_for is not None
               else None)
     if sys.stderr.isatty():
@@ -193,20 +230,24 @@ def grasp_command(args: Namespace) -> int:
     for k in list(range(0, len(closed), stride)) + ([len(closed) - 1] if (len(closed) - 1) % stride else []):
         lines.append(f"| {1e3 * closed.travel[k]:.3f} | {closed.squeeze[k]:.4f} | {closed.jaw_force[k]:.4f} | "
                      f"{1e3 * closed.pose[k, 1]:.3f} | {1e3 * closed.contact_length[k, 0]:.2f} | {closed.sliding[k]} |")
-    lines += ["", f"Squeeze at {args.travel:g} mm: {closed.squeeze[-1]:.4f} ± {mesh_err['squeeze']:.1e} N "
-              f"(mesh error estimate: Richardson from {args.elems // 2} and {args.elems} elements per segment)."]
+    sq = format_estimate(Estimate(closed.squeeze[-1], mesh_err["squeeze"], FORCE_TARGET * abs(closed.squeeze[-1])),
+                         decimals=4)
+    lines += ["", f"Squeeze at {args.travel:g} mm: {sq} N (mesh error estimate: Richardson from {args.elems // 2} and "
+              f"{args.elems} elements per segment; `!` where it misses the {100 * FORCE_TARGET:g} % target even on "
+              f"--max-elems {args.max_elems})."]
     weight = f", the object loaded by {args.weight:g} N toward the fingertips" if args.weight else ""
     lines += ["", f"## Hold force (pull along +y, jaws held{weight})", "",
-              "| travel [mm] | hold force [N] | ± (search resolution) [N] | limit | time [s] |", "|---|---|---|---|---|"]
+              "| travel [mm] | hold force [N] | ± (onset bracket, pull steps) [N] | limit | time [s] |", "|---|---|---|---|---|"]
     for tr, h, dt in holds:
         if isinstance(h, Exception):
             lines.append(f"| {tr:g} | — | — | {type(h).__name__}: {str(h)[:80]} | — |")
         else:
-            lines.append(f"| {tr:g} | {h.force:.5f} | {h.error:.1e} | {h.limit} | {dt:.2f} |")
-    lines += ["", "The ± is the error of the hold-force search (its resolution and the change when the pull "
+            flag = " !" if h.error > FORCE_TARGET * abs(h.force) else ""
+            lines.append(f"| {tr:g} | {h.force:.5f} | {h.error:.1e}{flag} | {h.limit} | {dt:.2f} |")
+    lines += ["", "The ± is the error of the hold-force search (half its onset bracket, or the change when the pull "
               f"steps are doubled). Mesh error of the hold force at {args.travel:g} mm: "
-              f"± {mesh_err['hold']:.1e} N (Richardson from {args.elems // 2} and {args.elems} elements per "
-              f"segment); of the closing path: ± {mesh_err['path']:.1e} N (the largest change with "
+              f"± {mesh_err['hold']:.1e} N{_flag(mesh_err['hold'], holds, args.travel)} (Richardson from "
+              f"{args.elems // 2} and {args.elems} elements per segment); of the closing path: ± {mesh_err['path']:.1e} N (the largest change with "
               f"{(3 * args.steps) // 2} or {2 * args.steps} closing steps instead of {args.steps}: friction keeps the history of the contact points, which "
               "migrate along the skin while they stick).", ""]
     if needed is not None:
@@ -218,6 +259,14 @@ def grasp_command(args: Namespace) -> int:
         _figures(args, gripper, closed, holds)
     print(f"report written to {args.out}/")
     return 0
+
+
+def _flag(err: float, holds, travel: float) -> str:
+    """`` !`` where the hold force at ``travel`` has a mesh error above the target (or none)."""
+    final = [h for tr, h, _ in holds if abs(tr - travel) < 1e-9 and not isinstance(h, Exception)]
+    if not final:
+        return ""
+    return "" if err <= FORCE_TARGET * abs(final[0].force) else " !"
 
 
 def _from_scene(args: Namespace) -> dict:
