@@ -541,7 +541,9 @@ impl<'m> ContactProblem<'m> {
     ///   node that is a minimum hands its force to that node;
     /// - two points that meet in one foot merge.
     ///
-    /// Friction bodies keep material points (their stick is a material condition).
+    /// On a friction body a sticking point stays where it is (its stick is a material
+    /// condition); a sliding one, at a node or between nodes, is placed as on a frictionless
+    /// body (so a vanishing μ gives the frictionless path).
     pub(super) fn project_points(
         &self,
         state: &[f64],
@@ -553,14 +555,18 @@ impl<'m> ContactProblem<'m> {
         let nn = lam.n_nodes;
         let mut excluded = vec![false; self.bodies.len() * nn];
         for (b, mb) in self.bodies.iter().enumerate() {
-            if mb.body.friction != 0.0
-                || !self
-                    .closest_point
-                    .load(std::sync::atomic::Ordering::Relaxed)
+            if !self
+                .closest_point
+                .load(std::sync::atomic::Ordering::Relaxed)
             {
                 continue;
             }
+            let frictional = mb.body.friction != 0.0;
             for (j, &(node, k0, _)) in self.surface.nodes.iter().enumerate() {
+                let status = lam.node_status[b * nn + j];
+                if frictional && !matches!(status, Status::Slip(_)) {
+                    continue;
+                }
                 let far =
                     2.0 * els[self.surface.elements[k0].element].geometry.l0 + self.kins[k0].offset;
                 let mut falling: Option<(usize, usize, f64)> = None;
@@ -580,12 +586,18 @@ impl<'m> ContactProblem<'m> {
                 let l = lam.nodes[b * nn + j];
                 if l[0] > 0.0 || gap < 0.0 {
                     lam.nodes[b * nn + j] = [0.0, 0.0];
+                    // a sliding node hands on its friction force and state as well
+                    let (lt, st) = if frictional {
+                        (l[1], status)
+                    } else {
+                        (0.0, Status::Stick)
+                    };
                     lam.points.push(SkinPoint {
                         body: b,
                         k,
                         xi: e as f64,
-                        lambda: [l[0].max(0.0), 0.0],
-                        status: Status::Stick,
+                        lambda: [l[0].max(0.0), lt],
+                        status: st,
                     });
                 }
             }
