@@ -23,6 +23,7 @@ __all__ = [
     "self_contact",
     "finray_design_evaluate",
     "model_design_evaluate",
+    "finray_press_evaluate",
 ]
 
 __version__: str
@@ -277,6 +278,21 @@ def finray_design_evaluate(
     at a bifurcation also located_force, refined, refinement_iterations), "nodes" (n, 2) [m],
     "width" [m], and the times [s] "time_solve", "time_adjoint" (of which
     "time_adjoint_factorization"), "time_critical"; see finray_rs.gradient_opt."""
+
+def finray_press_evaluate(
+    params: dict[str, Any], values: dict[str, Any], variables: list[str], travel: float,
+    radius: float = 0.010, height: float | None = None, clearance: float = 0.0,
+    max_step: float = 1e-3, q: float = 8.0, tol: float = 1e-12,
+) -> dict[str, Any]:
+    """The press force of a Fin-Ray design (rust/src/sensitivity/contact.rs) with exact
+    gradients over ``variables``: a frictionless rigid cylinder of ``radius`` [m] at ``height``
+    [m] (default C2), starting at x = -h_contact/2 - radius - ``clearance``, pushed by ``travel``
+    [m] along +x. "force" (2,) on the finger [N] and "force_jacobian" (2, nv), "push" [N] and
+    "push_gradient" (nv,), "peak" (the q-norm of the point forces [N], None for q = 0) and
+    "peak_gradient", "max_point_force", "n_contacts", "active_elements"/"active_nodes"/
+    "active_xi"/"active_lambda" (per contact point), "polished", "gap_residual",
+    "equilibrium_residual", "penetration", "state" (3n,), "newton_iterations",
+    "forward_solves", "time_solve", "time_adjoint" [s]."""
 
 def model_design_evaluate(
     model: Model, names: list[str], dx: NDArray[np.float64], dea: NDArray[np.float64],

@@ -504,6 +504,8 @@ impl<'m> Scene<'m> {
         let mut prev: Vec<Option<(f64, f64)>> = vec![None; lam.points.len()];
         let mut last_worst = f64::INFINITY;
         for round in 0..MAX_ROUNDS {
+            // the Newton of a round may add skin points
+            prev.resize(lam.points.len(), None);
             let mut worst = 0.0f64;
             let mut moves = Vec::new();
             for (i, sp) in lam.points.iter().enumerate() {

@@ -545,8 +545,148 @@ fn model_design_evaluate<'py>(
     Ok(out)
 }
 
+/// The press force of a Fin-Ray design with its exact gradients (docs/optimization.md, grasp
+/// objectives): the finger pressed by a frictionless rigid cylinder of radius `radius` [m] at
+/// height `height` [m] (fixed in space), starting at x = −h_contact/2 − R − `clearance` and
+/// moving along +x to `travel` [m] in steps of at most `max_step` [m] (the polished contact
+/// state of `crate::contact::sensing`). `params`, `values`, `variables` as in
+/// `finray_design_evaluate`; `q`: the point-force norm's exponent (0: none).
+#[pyfunction]
+#[pyo3(signature = (params, values, variables, travel, radius=0.010, height=None, clearance=0.0, max_step=1e-3, q=8.0, tol=1e-12))]
+#[allow(clippy::too_many_arguments)]
+fn finray_press_evaluate<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyDict>,
+    values: &Bound<'py, PyDict>,
+    variables: Vec<String>,
+    travel: f64,
+    radius: f64,
+    height: Option<f64>,
+    clearance: f64,
+    max_step: f64,
+    q: f64,
+    tol: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use crate::contact::sensing::SensingOptions;
+    use crate::sensitivity::contact::{press_force_sensitivity, press_scene, press_state};
+    let p = self::params(py, params)?;
+    let design = FinRayDesign::new(&p).map_err(|e| err(py, e))?;
+    let v = self::values(&design, values)?;
+    let k = design.n_crossbeams();
+    let vars: Vec<Variable> = variables
+        .iter()
+        .map(|n| Variable::parse(n, k))
+        .collect::<Result<_, _>>()
+        .map_err(|e| err(py, e))?;
+    if !(tol > 0.0 && tol < 1e-3) {
+        return Err(err(
+            py,
+            Error::InvalidInput(format!("tol must be in (0, 1e-3), got {tol}")),
+        ));
+    }
+    if !(q == 0.0 || (q.is_finite() && q >= 2.0)) {
+        return Err(err(
+            py,
+            Error::InvalidInput(format!("q must be 0 (none) or finite and >= 2, got {q}")),
+        ));
+    }
+    let y = height.unwrap_or(2.0 * p.height / (k as f64 + 1.0));
+    let run = || -> Result<_, Error> {
+        let model = design.model(&v)?;
+        let fields = design.fields(&v, &vars)?;
+        let (surface, body, dpose) = press_scene(&model, radius, y, clearance, &fields)?;
+        let mut opts = SensingOptions {
+            max_travel: travel.max(max_step),
+            ..Default::default()
+        };
+        opts.contact.newton.tol = tol;
+        opts.contact.newton.tol_disp = tol;
+        let t = Instant::now();
+        let (state, work) = press_state(&model, &surface, &body, travel, max_step, &opts)?;
+        let t_solve = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let sens = press_force_sensitivity(
+            &model,
+            &surface,
+            &body,
+            &state,
+            &fields,
+            &dpose,
+            (q > 0.0).then_some(q),
+        )?;
+        let t_adj = t.elapsed().as_secs_f64();
+        let elements: Vec<usize> = sens
+            .active
+            .iter()
+            .map(|a| surface.elements[a.surface_element].element)
+            .collect();
+        Ok((state, work, sens, elements, t_solve, t_adj))
+    };
+    let (state, work, sens, elements, t_solve, t_adj) =
+        py.detach(run).map_err(|e| err(py, e))?;
+    let nv = vars.len();
+    let out = PyDict::new(py);
+    out.set_item("variables", PyList::new(py, vars.iter().map(|v| v.name()))?)?;
+    out.set_item("travel", travel)?;
+    out.set_item("height", y)?;
+    out.set_item("force", Array1::from_vec(sens.force.to_vec()).into_pyarray(py))?;
+    out.set_item(
+        "force_jacobian",
+        Array2::from_shape_fn((2, nv), |(r, j)| sens.force_gradient[j][r]).into_pyarray(py),
+    )?;
+    out.set_item("push", sens.push)?;
+    out.set_item(
+        "push_gradient",
+        Array1::from_vec(sens.push_gradient.clone()).into_pyarray(py),
+    )?;
+    match &sens.peak {
+        Some((val, g)) => {
+            out.set_item("peak", *val)?;
+            out.set_item("peak_gradient", Array1::from_vec(g.clone()).into_pyarray(py))?;
+        }
+        None => {
+            out.set_item("peak", py.None())?;
+            out.set_item("peak_gradient", py.None())?;
+        }
+    }
+    out.set_item("q", q)?;
+    out.set_item("max_point_force", sens.max_point_force)?;
+    out.set_item("n_contacts", sens.active.len())?;
+    out.set_item(
+        "active_elements",
+        Array1::from_vec(elements).into_pyarray(py),
+    )?;
+    out.set_item(
+        "active_nodes",
+        Array1::from_vec(sens.active.iter().map(|a| a.node).collect::<Vec<bool>>()).into_pyarray(py),
+    )?;
+    out.set_item(
+        "active_xi",
+        Array1::from_vec(sens.active.iter().map(|a| a.xi).collect::<Vec<f64>>()).into_pyarray(py),
+    )?;
+    out.set_item(
+        "active_lambda",
+        Array1::from_vec(sens.active.iter().map(|a| a.lambda).collect::<Vec<f64>>())
+            .into_pyarray(py),
+    )?;
+    out.set_item("polished", sens.polished)?;
+    out.set_item("gap_residual", sens.gap_residual)?;
+    out.set_item("equilibrium_residual", state.residual)?;
+    out.set_item("penetration", state.penetration)?;
+    out.set_item(
+        "state",
+        Array1::from_vec(state.state.clone()).into_pyarray(py),
+    )?;
+    out.set_item("newton_iterations", work.newton_iterations)?;
+    out.set_item("forward_solves", work.forward_solves)?;
+    out.set_item("time_solve", t_solve)?;
+    out.set_item("time_adjoint", t_adj)?;
+    Ok(out)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(finray_design_evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(model_design_evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(finray_press_evaluate, m)?)?;
     Ok(())
 }

@@ -25,6 +25,7 @@
 //! along the contact side, top angle and inclination.
 
 pub mod actions;
+pub mod contact;
 pub mod dual;
 pub mod element;
 pub mod finray_design;
