@@ -258,6 +258,18 @@ def test_cli_method_gradient_writes_the_report(tmp_path):
                  "--out", str(out)]) == 1
 
 
+def test_cli_grasp_objective_writes_the_report(tmp_path):
+    from finray_rs.cli import main
+
+    out = tmp_path / "opt"
+    assert main(["optimize", "--method", "gradient", "--quick", "--starts", "1", "--objective", "press-force-min",
+                 "--travel", "0.01", "--elems", "4", "--no-plot", "--quiet", "--out", str(out)]) == 0
+    text = (out / "optimize.md").read_text()
+    assert text.startswith("# Gentlest finger (smallest press force at 10 mm of travel) with maximum allowable force")
+    assert "press scene: frictionless rigid cylinder R = 10 mm" in text and "push force" in text
+    assert "| press-force-min |" in text
+
+
 def test_joint_model_parameter_gradients_equal_central_differences():
     """ζ (rigid zones, tip included), the rigid zones' stiffness factor and the shear factor κ of
     JointFinRay: the compliance gradient against central differences of JointFinRay.solve (the
@@ -320,3 +332,59 @@ def test_racing_the_discrete_choices_keeps_the_optimum_with_fewer_solves():
     assert race.best is not None and full.best is not None
     assert race.best.compliance == pytest.approx(full.best.compliance, rel=1e-9)
     assert race.forward_solves < full.forward_solves
+
+
+def _fd_z(fun, z, j, h=1e-5):
+    """d fun / d z_j by central differences inside the box, by the second-order one-sided
+    formula at a bound (the evaluator clips z to [0, 1])."""
+    e = np.zeros(len(z))
+    e[j] = h
+    if z[j] - h < 0.0:
+        return (-3 * fun(z) + 4 * fun(z + e) - fun(z + 2 * e)) / (2 * h)
+    if z[j] + h > 1.0:
+        return (3 * fun(z) - 4 * fun(z - e) + fun(z - 2 * e)) / (2 * h)
+    return (fun(z + e) - fun(z - e)) / (2 * h)
+
+
+@pytest.mark.parametrize("objective", ["press-force-max", "peak-force-min"])
+def test_grasp_objective_optimum_is_a_kkt_point(objective):
+    """A grasp objective (press scene, k = 3) with the allowable force and a mass bound: at the
+    optimum (i) the exact gradients of the objective and the active constraints equal finite
+    differences of the evaluator (full contact solves and arc-length traces; grouped variables
+    through the z scaling), and (ii) the objective's gradient is a non-negative combination of
+    the active constraints' and bounds' gradients (KKT, multipliers by NNLS)."""
+    from scipy.optimize import nnls
+
+    base = dict(n_crossbeams=3, variables=("h_contact", "h_back", "h_ribs", "top_angle"), elems_per_segment=4,
+                min_allowable=1.0)
+    m0 = DesignEvaluator(DesignProblem(**base)).evaluate(np.full(4, 0.5))["mass"]
+    p = DesignProblem(**base, objective=objective, max_mass=m0)
+    ev = DesignEvaluator(p)
+    r = optimize_design(p, starts=1, evaluator=ev, maxiter=40)[0]
+    assert r.success and r.feasible, r.message
+    assert r.objective == objective and math.isfinite(r.value) and r.n_contacts >= 1 and r.polished
+    z = (r.x - ev.lo) / (ev.hi - ev.lo)
+    e = ev.evaluate(z)
+    sc, grad = ev.score(e)
+    assert sc == pytest.approx(r.score)
+    # (i) gradient check at the optimum (press force / point-force norm and every constraint)
+    for j in range(len(z)):
+        fd = _fd_z(lambda zz: ev.score(ev.evaluate(zz))[0], z, j)
+        assert abs(fd - grad[j]) <= 1e-5 * np.abs(grad).max(), (j, fd, grad[j])
+    g, jac, names = ev.constraints(z)
+    act = [i for i, v in enumerate(g) if abs(v) <= 1e-6]
+    assert act, f"no active constraint: {dict(zip(names, g))}"
+    for i in act:
+        for j in range(len(z)):
+            fd = _fd_z(lambda zz: ev.constraints(zz)[0][i], z, j)
+            assert abs(fd - jac[i][j]) <= 1e-5 * max(np.abs(jac[i]).max(), 1e-12), (names[i], j, fd, jac[i][j])
+    # (ii) KKT for max score s.t. g >= 0, 0 <= z <= 1: -grad(score) = sum mu grad(g) + nu_lo e_lo - nu_hi e_hi
+    cols = [jac[i] for i in act]
+    cols += [np.eye(len(z))[j] for j in range(len(z)) if z[j] <= 1e-9]
+    cols += [-np.eye(len(z))[j] for j in range(len(z)) if z[j] >= 1 - 1e-9]
+    A = np.array(cols).T
+    mult, res = nnls(A, -grad)
+    assert res <= 1e-4 * np.linalg.norm(grad), (res, mult, names)
+    assert mult[0] > 0.0, mult  # the active constraint does hold the optimum back
+    # a free variable inside its box has a zero reduced gradient: h_back here (the mass bound)
+    assert any(1e-6 < zi < 1 - 1e-6 for zi in z), z

@@ -255,6 +255,16 @@ def _add_optimize(sub) -> None:
                    help="--method gradient: starts per (k, connection) (default 3)")
     p.add_argument("--pareto", type=bounded_int(0, 50), default=0, metavar="N",
                    help="--method gradient: N bounds of an epsilon-constraint Pareto front (default 0: none)")
+    p.add_argument("--objective", choices=("compliance", "press-force-max", "press-force-min", "peak-force-min"),
+                   default="compliance", help="--method gradient: the objective (default compliance); the press-* and "
+                   "peak-* ones on a frictionless cylinder pressed into the contact side (finray_rs.gradient_opt)")
+    p.add_argument("--travel", type=positive_float, default=0.012, metavar="M",
+                   help="--method gradient, grasp objectives: the cylinder's travel [m] (default 0.012)")
+    p.add_argument("--radius", type=positive_float, default=0.010, metavar="M",
+                   help="--method gradient, grasp objectives: the cylinder's radius [m] (default 0.010)")
+    p.add_argument("--object-height", type=positive_float, default=None, metavar="M",
+                   help="--method gradient, grasp objectives: the cylinder's height [m] (default 0.0288, C2 of the "
+                   "default finger)")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -8,8 +8,16 @@ critical load, and the gradient of the material volume.
 
 Vocabulary (SI units):
 
-* objective: ``"compliance"`` — maximize |d|/F [m/N] at contact junction ``node`` under a
-  dead force ``force`` [N] along +x (the grid's objective, :mod:`finray_rs.optimize`);
+* objective (:data:`OBJECTIVES`): ``"compliance"`` — maximize |d|/F [m/N] at contact
+  junction ``node`` under a dead force ``force`` [N] along +x (the grid's objective,
+  :mod:`finray_rs.optimize`); the grasp objectives on the press scene (a frictionless rigid
+  cylinder of radius ``radius`` at height ``object_height``, fixed in space, touching the
+  contact side's skin at travel 0 and pushed along +x by ``travel``): ``"press-force-max"``
+  (the largest push force at the travel: a firm grasp), ``"press-force-min"`` (the smallest:
+  a gentle finger) and ``"peak-force-min"`` (the smallest peak point force, through the
+  smooth aggregate (Σ λᵢ^q)^{1/q} of the contact point forces, ``press_q``); exact gradients
+  by the adjoint of the converged contact system (``rust/src/sensitivity/contact.rs``),
+  piecewise smooth: where the set of contact points changes the gradient jumps;
 * constraints: the first critical load at every rib junction 1..k ≥ ``min_allowable`` [N]
   (the maximum allowable force); the node's displacement ≤ ``max_displacement`` [m]; the
   mass ρ·b·h·L summed ≤ ``max_mass`` [kg]; printability (:class:`Printability`: minimum wall,
@@ -36,9 +44,11 @@ import numpy as np
 
 from . import _core
 from ._validate import integer, number
-from .errors import ConvergenceError, FinRayError, GeometryError, MissingDependencyError, ModelError, OptionsError
+from .errors import (ContactError, ConvergenceError, FinRayError, GeometryError, MissingDependencyError, ModelError,
+                     OptionsError)
 
 __all__ = [
+    "OBJECTIVES",
     "Printability",
     "DesignProblem",
     "DesignEvaluator",
@@ -53,6 +63,21 @@ __all__ = [
 
 #: default density of the printed material (TPU) [kg/m³]
 TPU_DENSITY = 1210.0
+
+#: objectives of the gradient optimizer: name -> (quantity, sense +1 maximize / -1 minimize)
+OBJECTIVES = {
+    "compliance": ("compliance", 1.0),
+    "press-force-max": ("press", 1.0),
+    "press-force-min": ("press", -1.0),
+    "peak-force-min": ("peak", -1.0),
+}
+
+#: height of the press scene's cylinder [m]: C2 of the default finger (2·H/(k + 1), H = 72 mm,
+#: k = 4), fixed in space for every design
+PRESS_HEIGHT = 2 * 0.072 / 5
+
+#: solve errors that make a trial design unsolvable (the run steps back or stops)
+_UNSOLVABLE = (GeometryError, ConvergenceError, ModelError, ContactError)
 
 
 @dataclass(frozen=True)
@@ -99,6 +124,8 @@ class DesignProblem:
     around j·H/(k+1)); node, force [N]: the compliance's junction and force; min_allowable
     [N]; max_displacement [m] and max_mass [kg]: optional bounds; density [kg/m³]; height,
     E [Pa], b [m]: fixed; elems_per_segment; max_force [N]: traces stop there.
+    objective: one of :data:`OBJECTIVES`; travel [m], radius [m], object_height [m] (default
+    :data:`PRESS_HEIGHT`), press_q: the press scene of the grasp objectives (see the module).
     """
 
     n_crossbeams: int
@@ -117,8 +144,23 @@ class DesignProblem:
     elems_per_segment: int = 8
     max_force: float = 100.0
     printability: Printability = field(default_factory=Printability)
+    objective: str = "compliance"
+    travel: float = 0.012
+    radius: float = 0.010
+    object_height: float = PRESS_HEIGHT
+    press_q: float = 8.0
 
     def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise OptionsError(f"objective must be one of {tuple(OBJECTIVES)}, got {self.objective!r}")
+        self.travel = number("travel [m]", self.travel, positive=True)
+        self.radius = number("radius [m]", self.radius, positive=True)
+        self.object_height = number("object_height [m]", self.object_height, positive=True)
+        if not (self.object_height < self.height):
+            raise OptionsError(f"object_height {self.object_height} m must lie below the finger's height {self.height} m")
+        self.press_q = number("press_q", self.press_q)
+        if self.press_q < 2.0:
+            raise OptionsError(f"press_q must be >= 2, got {self.press_q}")
         self.n_crossbeams = integer("n_crossbeams", self.n_crossbeams, minimum=1, maximum=50, error=OptionsError)
         if self.connection not in ("rigid", "simple"):
             raise OptionsError(f'connection must be "rigid" or "simple", got {self.connection!r}')
@@ -167,6 +209,10 @@ class DesignEvaluator:
         self.cache: dict[tuple, dict] = {}
         self.forward_solves = 0
         self.traces = 0
+        #: press-scene contact paths solved (one per new design with a grasp objective) and
+        #: their contact Newton iterations
+        self.contact_solves = 0
+        self.contact_newton = 0
         self.wall = 0.0
 
     def _bounds(self):
@@ -251,8 +297,32 @@ class DesignEvaluator:
                "critical": crit, "width": float(r["width"]),
                "time_solve": float(r["time_solve"]), "time_adjoint": float(r["time_adjoint"]),
                "time_critical": float(r["time_critical"])}
+        if OBJECTIVES[self.p.objective][0] in ("press", "peak"):
+            t = time.perf_counter()
+            c = _core.finray_press_evaluate(self.params, self.values(x), self.rust_vars, self.p.travel,
+                                            radius=self.p.radius, height=self.p.object_height, q=self.p.press_q)
+            self.wall += time.perf_counter() - t
+            self.contact_solves += 1
+            self.contact_newton += int(c["newton_iterations"])
+            out.update({"press": float(c["push"]), "press_grad": np.asarray(c["push_gradient"]) @ S,
+                        "peak": float(c["peak"]), "peak_grad": np.asarray(c["peak_gradient"]) @ S,
+                        "max_point_force": float(c["max_point_force"]), "n_contacts": int(c["n_contacts"]),
+                        "press_polished": bool(c["polished"]),
+                        "press_active": tuple(int(a) for a in c["active_elements"]),
+                        "time_press": float(c["time_solve"]), "time_press_adjoint": float(c["time_adjoint"])})
         self.cache[key] = out
         return out
+
+    def objective(self, e: dict) -> tuple[float, np.ndarray]:
+        """The objective's value (its own unit: m/N or N) and its gradient in z."""
+        q = OBJECTIVES[self.p.objective][0]
+        return e[q], e[q + "_grad"]
+
+    def score(self, e: dict) -> tuple[float, np.ndarray]:
+        """The objective signed so that larger is better, and its gradient in z."""
+        v, g = self.objective(e)
+        sense = OBJECTIVES[self.p.objective][1]
+        return sense * v, sense * g
 
     def allowable(self, e: dict) -> tuple[float, int | None, str | None]:
         """The maximum allowable force [N] of an evaluation: the smallest over the junctions of
@@ -335,6 +405,20 @@ class RunResult:
     iterations: int
     evaluations: int
     mass: float = math.nan
+    #: the objective (:data:`OBJECTIVES`) and its value at the end point (m/N or N)
+    objective: str = "compliance"
+    value: float = math.nan
+    #: press scene at the end point (grasp objectives): push force [N], the point-force norm
+    #: [N], contact points, and whether the state's points sit at their gap minima
+    press: float = math.nan
+    peak: float = math.nan
+    n_contacts: int = 0
+    polished: bool = True
+
+    @property
+    def score(self) -> float:
+        """The objective signed so that larger is better (NaN for a failed run)."""
+        return OBJECTIVES[self.objective][1] * self.value
 
     def design(self) -> dict:
         """The optimum as a dict variable -> value (SI; angles in rad)."""
@@ -393,31 +477,35 @@ def _run(ev: DesignEvaluator, z0, minimize, maxiter, ftol) -> RunResult:
     n_eval0 = ev.forward_solves
     history: list[dict] = []
     try:
-        c0 = ev.evaluate(z0)["compliance"]
-    except (GeometryError, ConvergenceError, ModelError) as exc:
+        c0 = abs(ev.score(ev.evaluate(z0))[0])
+    except _UNSOLVABLE as exc:
         return _failed_run(ev, z0, f"start cannot be solved: {exc}", None, n_eval0)
+    if not c0 > 0.0:  # e.g. the object does not touch the start design: scale by 1
+        c0 = 1.0
 
     def safe(z):
         try:
             return ev.evaluate(z)
-        except (GeometryError, ConvergenceError, ModelError) as exc:
+        except _UNSOLVABLE as exc:
             raise _Failed(str(exc)) from exc  # pragma: no cover - internal control flow, always caught in _run
 
     def f(z):
-        return -safe(z)["compliance"] / c0
+        return -ev.score(safe(z))[0] / c0
 
     def fg(z):
-        return -safe(z)["compliance_grad"] / c0
+        return -ev.score(safe(z))[1] / c0
 
-    best_feasible: list = []  # [compliance, z] of the best feasible iterate
+    best_feasible: list = []  # [score, z] of the best feasible iterate
 
     def record(z):
         e = safe(z)
         g = ev.constraints(z)[0]
         viol = float(max(0.0, -g.min())) if len(g) else 0.0
-        history.append({"compliance": e["compliance"], "violation": viol, "allowable": ev.allowable(e)[0]})
-        if viol <= 1e-6 and (not best_feasible or e["compliance"] > best_feasible[0]):
-            best_feasible[:] = [e["compliance"], np.array(z, float)]
+        history.append({"compliance": e["compliance"], "objective": ev.objective(e)[0], "violation": viol,
+                        "allowable": ev.allowable(e)[0]})
+        sc = ev.score(e)[0]
+        if viol <= 1e-6 and (not best_feasible or sc > best_feasible[0]):
+            best_feasible[:] = [sc, np.array(z, float)]
 
     record(z0)
     cons = [{"type": "ineq", "fun": lambda z: ev.constraints(z)[0], "jac": lambda z: ev.constraints(z)[1]}]
@@ -455,7 +543,9 @@ def _run(ev: DesignEvaluator, z0, minimize, maxiter, ftol) -> RunResult:
     return RunResult(p.n_crossbeams, p.connection, tuple(p.variables), ev.x_of(z0), ev.x_of(z),
                      bool(res is not None and res.success),
                      message, e["compliance"], allow, node, kind, active, feasible, history,
-                     int(res.nit) if res is not None else len(history) - 1, ev.forward_solves - n_eval0, e["mass"])
+                     int(res.nit) if res is not None else len(history) - 1, ev.forward_solves - n_eval0, e["mass"],
+                     p.objective, ev.objective(e)[0], e.get("press", math.nan), e.get("peak", math.nan),
+                     e.get("n_contacts", 0), e.get("press_polished", True))
 
 
 def _failed_run(ev, z0, msg, history=None, n_eval0=None) -> RunResult:
@@ -463,7 +553,7 @@ def _failed_run(ev, z0, msg, history=None, n_eval0=None) -> RunResult:
     x = ev.x_of(z0)
     n = 0 if n_eval0 is None else ev.forward_solves - n_eval0
     return RunResult(p.n_crossbeams, p.connection, tuple(p.variables), x, x, False, msg, math.nan, math.nan, None,
-                     None, [], False, history or [], max(0, len(history or []) - 1), n)
+                     None, [], False, history or [], max(0, len(history or []) - 1), n, objective=p.objective)
 
 
 def optimize_gradient(
@@ -486,19 +576,26 @@ def optimize_gradient(
     screen_iter: int | None = 6,
     executor=None,
     progress: Callable[[int], None] | None = None,
+    objective: str = "compliance",
+    travel: float = 0.012,
+    radius: float = 0.010,
+    object_height: float = PRESS_HEIGHT,
+    press_q: float = 8.0,
 ) -> GradientOptimizeResult:
-    """The most compliant finger at ``node`` (|d|/F under ``force`` [N]) whose maximum
-    allowable force is ≥ ``min_allowable`` [N], by SLSQP with exact gradients over the
-    continuous ``variables`` for every (k, connection) of ``ks`` × ``connections`` (see the
-    module for the vocabulary).
+    """The most compliant finger at ``node`` (|d|/F under ``force`` [N]) — or the best finger
+    for another ``objective`` of :data:`OBJECTIVES` on the press scene (``travel``,
+    ``radius``, ``object_height`` [m], ``press_q``) — whose maximum allowable force is ≥
+    ``min_allowable`` [N], by SLSQP with exact gradients over the continuous ``variables``
+    for every (k, connection) of ``ks`` × ``connections`` (see the module for the
+    vocabulary).
 
     The designs solved go where they can change the answer (a race of the discrete choices):
 
     1. every discrete choice is run from the centre of its box for ``screen_iter``
        iterations (None: the whole ``maxiter``);
     2. a choice that has not converged continues from where it stopped, for the rest of
-       ``maxiter``, only if its best feasible compliance is at least (1 − ``refine_within``)
-       times the best of all (None: every choice continues);
+       ``maxiter``, only if its best feasible objective is within ``refine_within`` (relative)
+       of the best of all (None: every choice continues);
     3. the other ``starts`` − 1 starts are run for the choices within ``refine_within`` of
        the best.
 
@@ -514,7 +611,8 @@ def optimize_gradient(
     jobs: list[dict[str, Any]] = [dict(n_crossbeams=k, connection=c, variables=tuple(variables), bounds=dict(bounds or {}), node=node,
                  force=force, min_allowable=min_allowable, elems_per_segment=elems_per_segment,
                  printability=printability or Printability(), max_displacement=max_displacement,
-                 max_mass=max_mass) for k in ks for c in connections]
+                 max_mass=max_mass, objective=objective, travel=travel, radius=radius,
+                 object_height=object_height, press_q=press_q) for k in ks for c in connections]
     for j in jobs:  # validate every problem before any work
         DesignProblem(**j)
     t = time.perf_counter()
@@ -537,11 +635,11 @@ def optimize_gradient(
         return outs
 
     def best_of(runs):
-        ok = [r.compliance for r in runs if r.feasible]
+        ok = [r.score for r in runs if r.feasible]
         return max(ok) if ok else -math.inf
 
     def promising(runs, incumbent):
-        return refine_within is None or best_of(runs) >= (1.0 - refine_within) * incumbent
+        return refine_within is None or best_of(runs) >= incumbent - refine_within * abs(incumbent)
 
     # 1. every choice from the centre of its box for `screen_iter` iterations
     screen = maxiter if screen_iter is None else min(screen_iter, maxiter)
@@ -554,7 +652,7 @@ def optimize_gradient(
               if promising(o[0], incumbent) and not o[0][0].success and o[0][0].message.startswith("Iteration limit")]
         cont = run_all([(jobs[i], 1, seed, maxiter - screen, 0, outs[i][3]) for i in go])
         for i, o in zip(go, cont):
-            outs[i] = (_merge(outs[i][0][0], o[0][0]), outs[i][1] + o[1], outs[i][2] + o[2], o[3])
+            outs[i] = ([_merge(outs[i][0][0], o[0][0])], outs[i][1] + o[1], outs[i][2] + o[2], o[3])
     # 3. more starts for the choices within `refine_within` of the best
     if starts > 1:
         incumbent = max(best_of(o[0]) for o in outs)
@@ -562,7 +660,7 @@ def optimize_gradient(
         outs += run_all([(j, starts, seed, maxiter, 1, None) for j in more])
     runs = [r for o in outs for r in o[0]]
     feasible = [r for r in runs if r.feasible]
-    best = max(feasible, key=lambda r: r.compliance) if feasible else None
+    best = max(feasible, key=lambda r: r.score) if feasible else None
     return GradientOptimizeResult(best, runs, sum(o[1] for o in outs), sum(o[2] for o in outs),
                                   time.perf_counter() - t, min_allowable)
 
@@ -599,7 +697,7 @@ def pareto_front_eps(problem: DesignProblem, bounds: Sequence[float], *, starts:
         ev.cache = base.cache  # evaluations do not depend on the bound
         runs = optimize_design(p, starts=starts, seed=seed, maxiter=maxiter, evaluator=ev)
         ok = [r for r in runs if r.feasible]
-        out.append((float(eps), max(ok, key=lambda r: r.compliance) if ok else None))
+        out.append((float(eps), max(ok, key=lambda r: r.score) if ok else None))
     return out
 
 
@@ -612,6 +710,11 @@ def describe(run: RunResult) -> str:
         else:
             parts.append(f"{v}={math.degrees(x):.2f} deg")
     return ", ".join(parts)
+
+
+def _value_text(objective: str, v: float) -> str:
+    """An objective's value with its unit (compliance in mm/N, forces in N)."""
+    return f"{v * 1e3:.2f} mm/N" if objective == "compliance" else f"{v:.4f} N"
 
 
 def gradient_command(args) -> int:
@@ -629,6 +732,11 @@ def gradient_command(args) -> int:
         return error(f"--node {args.node}: the search has fingers with only {min(ks)} crossbeams; "
                      f"use a contact junction in 1..{min(ks)}")
     starts = getattr(args, "starts", 3)
+    objective = getattr(args, "objective", "compliance")
+    travel = getattr(args, "travel", 0.012)
+    radius = getattr(args, "radius", 0.010)
+    object_height = getattr(args, "object_height", None) or PRESS_HEIGHT
+    press = dict(objective=objective, travel=travel, radius=radius, object_height=object_height)
     progress = Progress(len(ks) * len(conns) * max(1, starts), "runs", enabled=not args.quiet)
     try:
         if args.workers > 1:
@@ -637,17 +745,18 @@ def gradient_command(args) -> int:
             with ProcessPoolExecutor(args.workers) as ex:
                 res = optimize_gradient(args.min_allowable, node=args.node, force=args.force, ks=ks,
                                         connections=conns, starts=starts, elems_per_segment=args.elems,
-                                        executor=ex, progress=progress)
+                                        executor=ex, progress=progress, **press)
         else:
             res = optimize_gradient(args.min_allowable, node=args.node, force=args.force, ks=ks,
                                     connections=conns, starts=starts, elems_per_segment=args.elems,
-                                    progress=progress)
+                                    progress=progress, **press)
         front: list[tuple[float, RunResult | None]] = []
         n_pareto = int(getattr(args, "pareto", 0) or 0)
         if res.best is not None and n_pareto > 0:
             b = res.best
             prob = DesignProblem(n_crossbeams=b.n_crossbeams, connection=b.connection, node=args.node,
-                                 force=args.force, min_allowable=args.min_allowable, elems_per_segment=args.elems)
+                                 force=args.force, min_allowable=args.min_allowable, elems_per_segment=args.elems,
+                                 **press)
             levels = [float(x) for x in np.linspace(0.5 * args.min_allowable, 2.0 * args.min_allowable, n_pareto)]
             front = pareto_front_eps(prob, levels, starts=max(1, starts - 1))
     except FinRayError as exc:
@@ -656,34 +765,46 @@ def gradient_command(args) -> int:
         os.makedirs(args.out, exist_ok=True)
     except OSError as exc:
         return error(f"cannot write the report to {args.out}: {exc}")
-    lines = [f"# Most compliant finger with maximum allowable force >= {args.min_allowable:g} N (gradient)", "",
+    what = {"compliance": "Most compliant finger",
+            "press-force-max": f"Firmest grasp (largest press force at {travel * 1e3:g} mm of travel)",
+            "press-force-min": f"Gentlest finger (smallest press force at {travel * 1e3:g} mm of travel)",
+            "peak-force-min": f"Lowest peak contact force at {travel * 1e3:g} mm of travel"}[objective]
+    lines = [f"# {what} with maximum allowable force >= {args.min_allowable:g} N (gradient)", "",
              f"SLSQP with exact gradients for each of k in {list(ks)} x {list(conns)}: 6 iterations from the centre "
              f"of the box, then the choices within 25 % of the best go on, with {starts - 1} more starts; "
-             f"compliance |d|/F [mm/N] at node {args.node} under {args.force:g} N; {args.elems} elements per "
-             f"segment; {res.forward_solves} designs solved ({res.traces} arc-length traces) in {res.time:.1f} s.", ""]
+             + (f"compliance |d|/F [mm/N] at node {args.node} under {args.force:g} N; " if objective == "compliance" else
+                f"press scene: frictionless rigid cylinder R = {radius * 1e3:g} mm at height {object_height * 1e3:g} mm "
+                f"touching the contact side at travel 0, pushed {travel * 1e3:g} mm along +x (push force by the adjoint "
+                f"of the converged contact system; piecewise smooth where the contact set changes); ")
+             + f"{args.elems} elements per segment; {res.forward_solves} designs solved ({res.traces} arc-length traces) "
+             f"in {res.time:.1f} s.", ""]
     if res.best is None:
         lines.append("No run reached a feasible design.")
     else:
         b = res.best
-        lines += [f"**Optimum**: {describe(b)}: compliance {b.compliance * 1e3:.2f} mm/N, maximum allowable force "
+        extra = "" if objective == "compliance" else (
+            f" (push force {b.press:.4f} N, point-force norm {b.peak:.4f} N, {b.n_contacts} contact points"
+            + ("" if b.polished else ", contact points frozen: gradient not exact") + ")")
+        lines += [f"**Optimum**: {describe(b)}: {objective} {_value_text(objective, b.value)}{extra}, compliance "
+                  f"{b.compliance * 1e3:.2f} mm/N, maximum allowable force "
                   f"{b.allowable:.3f} N (node {b.allowable_node}, {b.allowable_kind}).", "",
                   "Active constraints: " + ("; ".join(b.active) if b.active else "none") + ".", "",
-                  "## Convergence of the best run", "", "| iteration | compliance [mm/N] | max. violation | allowable [N] |",
+                  "## Convergence of the best run", "", f"| iteration | {objective} | max. violation | allowable [N] |",
                   "|---|---|---|---|"]
-        lines += [f"| {i} | {h['compliance'] * 1e3:.3f} | {h['violation']:.2e} | {h['allowable']:.3f} |"
+        lines += [f"| {i} | {_value_text(objective, h['objective'])} | {h['violation']:.2e} | {h['allowable']:.3f} |"
                   for i, h in enumerate(b.history)]
-    lines += ["", "## Runs", "", "| k | connection | compliance [mm/N] | allowable [N] | kind | feasible | iterations | "
+    lines += ["", "## Runs", "", f"| k | connection | {objective} | allowable [N] | kind | feasible | iterations | "
               "designs solved | message |", "|---|---|---|---|---|---|---|---|---|"]
     for r in res.runs:
-        lines.append(f"| {r.n_crossbeams} | {r.connection} | {r.compliance * 1e3:.2f} | {r.allowable:.3f} | "
+        lines.append(f"| {r.n_crossbeams} | {r.connection} | {_value_text(objective, r.value)} | {r.allowable:.3f} | "
                      f"{r.allowable_kind} | {r.feasible} | {r.iterations} | {r.evaluations} | "
                      f"{r.message.splitlines()[0][:120]} |")
     if front:
-        lines += ["", "## Pareto front (epsilon-constraint: most compliant with allowable force >= epsilon)", "",
-                  "| epsilon [N] | compliance [mm/N] | allowable [N] | design |", "|---|---|---|---|"]
+        lines += ["", f"## Pareto front (epsilon-constraint: best {objective} with allowable force >= epsilon)", "",
+                  f"| epsilon [N] | {objective} | allowable [N] | design |", "|---|---|---|---|"]
         for eps, fr in front:
             lines.append(f"| {eps:.3f} | " + ("no feasible run | | |" if fr is None else
-                         f"{fr.compliance * 1e3:.2f} | {fr.allowable:.3f} | {describe(fr)} |"))
+                         f"{_value_text(objective, fr.value)} | {fr.allowable:.3f} | {describe(fr)} |"))
     path = os.path.join(args.out, "optimize.md")
     with open(path, "w") as fh:
         fh.write("\n".join(lines) + "\n")
