@@ -16,7 +16,15 @@
    Newton iteration (element sweep + numeric LDLT refactorization + triangular solve,
    ``_core.profile_iteration``), medians.
 
-Run: ``python benchmarks/gradient_opt.py [--run-grid] [--starts 3]`` (after
+4. Grasp objectives (press scene: frictionless cylinder R = 10 mm at 28.8 mm, 12 mm of
+   travel, k = 3, 8 elements per segment): one press evaluation (contact path, its Newton
+   iterations, the adjoint gradient of the push force and the point-force norm for ten
+   variables against the mean contact Newton iteration of the same path); the firmest grasp
+   (press-force-max) under a mass bound and the allowable force: solves, time, objective; and
+   the press-force gradient against central differences of full contact solves over random
+   designs and travels (worst relative error, steps that changed the contact set).
+
+Run: ``python benchmarks/gradient_opt.py [--run-grid] [--starts 3] [--only-grasp]`` (after
 ``maturin develop --release``).
 """
 
@@ -107,11 +115,88 @@ def adjoint_vs_newton(repeats: int = 30):
     print(f"forward solve (load control, tight tolerances): {statistics.median(solve) * 1e3:.2f} ms")
 
 
+TEN = ["h_contact", "h_back", "h_rib1", "h_rib2", "h_rib3", "y_rib1", "y_rib2", "y_rib3", "top_angle", "inclination"]
+
+
+def _press_values(k=3, h=(1e-3, 1e-3, 1e-3), dy=(0.0,) * 3, angle=30.0, incl=0.0):
+    gap = 0.072 / (k + 1)
+    return {"h_contact": h[0], "h_back": h[1], "h_ribs": [h[2]] * k, "rib_heights": [(j + 1 + dy[j]) * gap for j in range(k)],
+            "top_angle": math.radians(angle), "inclination": math.radians(incl)}
+
+
+def grasp(starts: int, checks: int = 12):
+    from finray_rs.gradient_opt import PRESS_HEIGHT
+
+    print("\n## 4. Grasp objectives (press scene: R = 10 mm at 28.8 mm, 12 mm travel, k = 3)\n")
+    params = {"n_crossbeams": 3, "elems_per_segment": 8}
+    rs = [_core.finray_press_evaluate(params, _press_values(), TEN, 0.012, height=PRESS_HEIGHT) for _ in range(10)]
+    r = rs[-1]
+    solve = statistics.median(x["time_solve"] for x in rs)
+    adj = statistics.median(x["time_adjoint"] for x in rs)
+    per_it = solve / r["newton_iterations"]
+    print(f"press evaluation: push {r['push']:.4f} N, {r['n_contacts']} contact point(s), polished {r['polished']}; "
+          f"path {r['forward_solves']} steps, {r['newton_iterations']} contact Newton iterations, {solve * 1e3:.1f} ms")
+    print(f"adjoint (push force and point-force norm, {len(TEN)} variables, own factorization): {adj * 1e6:.0f} us "
+          f"= {adj / per_it:.2f} mean contact Newton iterations of the path ({per_it * 1e6:.0f} us each, polishing included)")
+    base = dict(n_crossbeams=3, variables=("h_contact", "h_back", "h_ribs", "top_angle"), min_allowable=1.5)
+    m0 = DesignEvaluator(DesignProblem(**base)).evaluate(np.full(4, 0.5))["mass"]
+    p = DesignProblem(**base, objective="press-force-max", max_mass=m0)
+    ev = DesignEvaluator(p)
+    t = time.perf_counter()
+    runs = optimize_design(p, starts=starts, evaluator=ev)
+    dt = time.perf_counter() - t
+    ok = [x for x in runs if x.feasible]
+    print(f"firmest grasp under mass <= {m0 * 1e3:.4f} g and allowable >= 1.5 N: {ev.forward_solves} designs solved "
+          f"({ev.contact_solves} contact paths, {ev.traces} traces), {dt:.1f} s, {len(ok)}/{len(runs)} runs feasible")
+    if ok:
+        b = max(ok, key=lambda x: x.score)
+        print(f"  best {describe(b)}: push {b.press:.4f} N (centre of the box {runs[0].history[0]['objective']:.4f} N), "
+              f"allowable {b.allowable:.3f} N; active: {'; '.join(b.active)}")
+    rng = np.random.default_rng(1)
+    worst, checked, changed, unpolished = 0.0, 0, 0, 0
+    for _ in range(checks):
+        v = _press_values(h=tuple(rng.uniform(0.8e-3, 1.3e-3, 3)), dy=tuple(rng.uniform(-0.15, 0.15, 3)),
+                          angle=rng.uniform(22, 38), incl=rng.uniform(-8, 8))
+        travel, height = rng.uniform(0.003, 0.022), rng.uniform(0.02, 0.045)
+        r = _core.finray_press_evaluate(params, v, TEN, travel, height=height)
+        if not r["polished"]:
+            unpolished += 1
+            continue
+        sig = (tuple(r["active_elements"]), tuple(r["active_nodes"]))
+        for j, name in enumerate(TEN):
+            def at(x):
+                w = {**v, "h_ribs": list(v["h_ribs"]), "rib_heights": list(v["rib_heights"])}
+                if name.startswith("h_rib"):
+                    w["h_ribs"][int(name[5:]) - 1] = x
+                elif name.startswith("y_rib"):
+                    w["rib_heights"][int(name[5:]) - 1] = x
+                else:
+                    w[name] = x
+                return _core.finray_press_evaluate(params, w, [], travel, height=height)
+            x0 = (v["h_ribs"][int(name[5:]) - 1] if name.startswith("h_rib") else
+                  v["rib_heights"][int(name[5:]) - 1] if name.startswith("y_rib") else v[name])
+            h = 1e-5 * (abs(x0) if name.startswith(("h_", "y_")) else 1.0)
+            rp, rm = at(x0 + h), at(x0 - h)
+            if any((tuple(q["active_elements"]), tuple(q["active_nodes"])) != sig or not q["polished"] for q in (rp, rm)):
+                changed += 1
+                continue
+            checked += 1
+            fd = (rp["push"] - rm["push"]) / (2 * h)
+            worst = max(worst, abs(fd - r["push_gradient"][j]) / abs(r["push_gradient"][j]))
+    print(f"press-force gradient vs central differences of full contact solves ({checks} random designs/travels, "
+          f"8 el/seg, step 1e-5 relative): {checked} components compared, worst relative error {worst:.1e}; "
+          f"{changed} steps changed the contact set (not compared); {unpolished} states not polished (skipped)")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--run-grid", action="store_true", help="re-run the 2,250-design grid (11 min)")
     ap.add_argument("--starts", type=int, default=3)
+    ap.add_argument("--only-grasp", action="store_true", help="only section 4 (grasp objectives)")
     args = ap.parse_args(argv)
+    if args.only_grasp:
+        grasp(args.starts)
+        return 0
     grid_problem(args.starts)
     if args.run_grid:
         run_grid()
@@ -121,6 +206,7 @@ def main(argv=None):
               f"best {g['compliance_mm_per_N']} mm/N at {g['allowable_N']} N ({g['design']})")
     ten_variables(args.starts)
     adjoint_vs_newton()
+    grasp(args.starts)
     return 0
 
 
