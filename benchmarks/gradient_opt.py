@@ -10,9 +10,9 @@
    README is quoted.
 2. Ten continuous variables (k = 3: contact and back side, each rib's thickness and height,
    top angle, inclination): solves, time, objective.
-3. One adjoint sensitivity (factorization of the converged state, three solves for the
-   node's (u, w, theta), dR/dp over the touched elements for every variable, in one pass
-   per group of 8 variables) against one
+3. One adjoint sensitivity (the compliance: factorization of the converged state, one
+   solve, dR/dp over the touched elements for every variable in one pass per group of 8
+   variables; and the three solves of the node's (u, w, theta) Jacobian) against one
    Newton iteration (element sweep + numeric LDLT refactorization + triangular solve,
    ``_core.profile_iteration``), medians.
 
@@ -96,23 +96,29 @@ def adjoint_vs_newton(repeats: int = 30):
     vals = {"h_contact": 0.8e-3, "h_back": 0.8e-3, "h_ribs": [0.8e-3] * 2, "top_angle": math.radians(40),
             "inclination": math.radians(-10)}
     names = ["h_contact", "h_back", "h_rib1", "h_rib2", "y_rib1", "y_rib2", "top_angle", "inclination"]
-    adj, fac, solve = [], [], []
-    for _ in range(repeats):
-        r = _core.finray_design_evaluate(params, vals, names, 2, 0.4, [])
-        adj.append(r["time_adjoint"])
-        fac.append(r["time_adjoint_factorization"])
-        solve.append(r["time_solve"])
-    a = statistics.median(adj)
-    own = statistics.median([x - y for x, y in zip(adj, fac)])
+    def measure(full):
+        adj, fac, solve = [], [], []
+        for _ in range(repeats):
+            r = _core.finray_design_evaluate(params, vals, names, 2, 0.4, [], full_jacobian=full)
+            adj.append(r["time_adjoint"])
+            fac.append(r["time_adjoint_factorization"])
+            solve.append(r["time_solve"])
+        return (statistics.median(adj), statistics.median([x - y for x, y in zip(adj, fac)]),
+                statistics.median(fac), statistics.median(solve))
+
+    a1, own1, fac1, solve1 = measure(False)
+    a3, own3, _, _ = measure(True)
     print("\n## 3. Adjoint sensitivity vs one Newton iteration (grid optimum, 8 elements per segment, "
           f"{f.model.n_free_dofs} free dofs)\n")
     print(f"one Newton iteration (sweep {prof['sweep'] * 1e6:.0f} us + refactor {prof['refactor'] * 1e6:.0f} us + "
           f"solve {prof['trisolve'] * 1e6:.0f} us): {newton * 1e6:.0f} us")
-    print(f"adjoint gradient of (u, w, theta) of node 2 for {len(names)} variables (incl. its own assembly and "
-          f"factorization of the converged state): {a * 1e6:.0f} us = {a / newton:.2f} Newton iterations")
-    print(f"  of which the adjoint itself (dR/dp of the 8 variables, 3 solves, dot products; given the factorization "
-          f"of the converged state): {own * 1e6:.0f} us = {own / newton:.2f} Newton iterations")
-    print(f"forward solve (load control, tight tolerances): {statistics.median(solve) * 1e3:.2f} ms")
+    print(f"one adjoint sensitivity (the compliance |d|/F at node 2, {len(names)} variables: one adjoint solve), "
+          f"incl. its own assembly and factorization of the converged state ({fac1 * 1e6:.0f} us): {a1 * 1e6:.0f} us "
+          f"= {a1 / newton:.2f} Newton iterations; the adjoint itself (dR/dp of the {len(names)} variables in one VD "
+          f"pass, one solve, dot products): {own1 * 1e6:.0f} us = {own1 / newton:.2f}")
+    print(f"the Jacobian of node 2's (u, w, theta) (three adjoint solves, full_jacobian=True): {a3 * 1e6:.0f} us "
+          f"= {a3 / newton:.2f} Newton iterations (adjoint itself {own3 * 1e6:.0f} us = {own3 / newton:.2f})")
+    print(f"forward solve (load control, tight tolerances): {solve1 * 1e3:.2f} ms")
 
 
 TEN = ["h_contact", "h_back", "h_rib1", "h_rib2", "h_rib3", "y_rib1", "y_rib2", "y_rib3", "top_angle", "inclination"]

@@ -266,12 +266,13 @@ def self_contact(
 def finray_design_evaluate(
     params: dict[str, Any], values: dict[str, Any], variables: list[str], load_node: int,
     force: float, critical_nodes: list[int], max_force: float = 100.0,
-    critical_tol: float = 1e-12,
+    critical_tol: float = 1e-12, full_jacobian: bool = True,
 ) -> dict[str, Any]:
     """A Fin-Ray design (rust/src/sensitivity) with exact gradients over ``variables``
     (h_contact, h_back, h_rib<j>, y_rib<j>, top_angle, inclination; SI): "compliance" [m/N]
     at contact junction ``load_node`` under ``force`` [N] and its "compliance_gradient"
-    (nv,), "displacement" (3,) and "displacement_jacobian" (3, nv), "volume" [m^3] and its
+    (nv,), "displacement" (3,) and (with ``full_jacobian``: three adjoint solves instead of one)
+    "displacement_jacobian" (3, nv), "volume" [m^3] and its
     gradient, "critical": per junction of ``critical_nodes`` a dict (found, force [N],
     kind, gradient (nv,), symmetry_breaking (nv,), self_contact: None or a dict (force [N],
     gradient (nv,), kind "members"/"below-base") when members touch before the critical point;

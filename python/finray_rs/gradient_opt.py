@@ -273,7 +273,7 @@ class DesignEvaluator:
         t = time.perf_counter()
         k = self.p.n_crossbeams
         r = _core.finray_design_evaluate(self.params, self.values(x), self.rust_vars, self.p.node, self.p.force,
-                                         list(range(1, k + 1)), self.p.max_force)
+                                         list(range(1, k + 1)), self.p.max_force, full_jacobian=False)
         self.wall += time.perf_counter() - t
         self.forward_solves += 1
         self.traces += k

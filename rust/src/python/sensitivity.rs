@@ -16,7 +16,8 @@ use crate::finray::{Connection, FinRayParams, MemberValues};
 use crate::model::Model;
 use crate::sensitivity::finray_design::{DesignValues, FinRayDesign, Variable};
 use crate::sensitivity::quantities::{
-    critical_load_gradient, first_critical_point, node_sensitivity, solve_state, Adjoint,
+    critical_load_gradient, first_critical_point, magnitude_sensitivity, node_sensitivity,
+    solve_state, Adjoint,
 };
 use crate::sensitivity::selfcontact::{self_contact_load, GapFunction, GapKind};
 use crate::sensitivity::DesignField;
@@ -112,9 +113,10 @@ fn volume(model: &Model, e: &[f64], fields: &[DesignField]) -> (f64, Vec<f64>) {
 /// (h_contact, h_back, h_rib<j>, y_rib<j>, top_angle, inclination); `load_node`: contact
 /// junction i of the compliance under `force` [N] along +x (0: none); `critical_nodes`:
 /// junctions whose first critical load (reference 1 N, up to `max_force` N, until |u| of the
-/// node reaches the height) is wanted.
+/// node reaches the height) is wanted. `full_jacobian`: also the Jacobian of the node's
+/// (u, w, θ) (three adjoint solves; false: the compliance's gradient alone, one solve).
 #[pyfunction]
-#[pyo3(signature = (params, values, variables, load_node, force, critical_nodes, max_force=100.0, critical_tol=1e-12))]
+#[pyo3(signature = (params, values, variables, load_node, force, critical_nodes, max_force=100.0, critical_tol=1e-12, full_jacobian=true))]
 #[allow(clippy::too_many_arguments)]
 fn finray_design_evaluate<'py>(
     py: Python<'py>,
@@ -126,6 +128,7 @@ fn finray_design_evaluate<'py>(
     critical_nodes: Vec<usize>,
     max_force: f64,
     critical_tol: f64,
+    full_jacobian: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = self::params(py, params)?;
     let design = FinRayDesign::new(&p).map_err(|e| err(py, e))?;
@@ -172,7 +175,7 @@ fn finray_design_evaluate<'py>(
     type Out = (
         crate::finray::FinRayMesh,
         (f64, Vec<f64>),
-        Option<([f64; 3], Vec<[f64; 3]>, f64, Vec<f64>)>,
+        Option<([f64; 3], Option<Vec<[f64; 3]>>, f64, Vec<f64>)>,
         Vec<Crit>,
         [f64; 4],
     );
@@ -194,12 +197,25 @@ fn finray_design_evaluate<'py>(
             let t = Instant::now();
             let mut adj = Adjoint::new(&model, &state)?;
             times[3] = t.elapsed().as_secs_f64();
-            let ns = node_sensitivity(&mut adj, mesh.contact_junctions[load_node], &fields)?;
-            let (mag, g) = ns.magnitude();
+            let node = mesh.contact_junctions[load_node];
+            let (value, jac, mag, g) = if full_jacobian {
+                let ns = node_sensitivity(&mut adj, node, &fields)?;
+                let (mag, g) = ns.magnitude();
+                (ns.value, Some(ns.gradient), mag, g)
+            } else {
+                let (mag, g) = magnitude_sensitivity(&mut adj, node, &fields)?;
+                let st = adj.state();
+                (
+                    [st[3 * node], st[3 * node + 1], st[3 * node + 2]],
+                    None,
+                    mag,
+                    g,
+                )
+            };
             times[1] = t.elapsed().as_secs_f64();
             Some((
-                ns.value,
-                ns.gradient.clone(),
+                value,
+                jac,
                 mag / force,
                 g.iter().map(|x| x / force).collect(),
             ))
@@ -314,10 +330,12 @@ fn finray_design_evaluate<'py>(
             "displacement",
             Array1::from_vec(value.to_vec()).into_pyarray(py),
         )?;
-        out.set_item(
-            "displacement_jacobian",
-            Array2::from_shape_fn((3, nv), |(r, j)| grad[j][r]).into_pyarray(py),
-        )?;
+        if let Some(grad) = grad {
+            out.set_item(
+                "displacement_jacobian",
+                Array2::from_shape_fn((3, nv), |(r, j)| grad[j][r]).into_pyarray(py),
+            )?;
+        }
         out.set_item("compliance", c)?;
         out.set_item("compliance_gradient", Array1::from_vec(cg).into_pyarray(py))?;
     }
@@ -622,14 +640,16 @@ fn finray_press_evaluate<'py>(
             .collect();
         Ok((state, work, sens, elements, t_solve, t_adj))
     };
-    let (state, work, sens, elements, t_solve, t_adj) =
-        py.detach(run).map_err(|e| err(py, e))?;
+    let (state, work, sens, elements, t_solve, t_adj) = py.detach(run).map_err(|e| err(py, e))?;
     let nv = vars.len();
     let out = PyDict::new(py);
     out.set_item("variables", PyList::new(py, vars.iter().map(|v| v.name()))?)?;
     out.set_item("travel", travel)?;
     out.set_item("height", y)?;
-    out.set_item("force", Array1::from_vec(sens.force.to_vec()).into_pyarray(py))?;
+    out.set_item(
+        "force",
+        Array1::from_vec(sens.force.to_vec()).into_pyarray(py),
+    )?;
     out.set_item(
         "force_jacobian",
         Array2::from_shape_fn((2, nv), |(r, j)| sens.force_gradient[j][r]).into_pyarray(py),
@@ -642,7 +662,10 @@ fn finray_press_evaluate<'py>(
     match &sens.peak {
         Some((val, g)) => {
             out.set_item("peak", *val)?;
-            out.set_item("peak_gradient", Array1::from_vec(g.clone()).into_pyarray(py))?;
+            out.set_item(
+                "peak_gradient",
+                Array1::from_vec(g.clone()).into_pyarray(py),
+            )?;
         }
         None => {
             out.set_item("peak", py.None())?;
@@ -658,7 +681,8 @@ fn finray_press_evaluate<'py>(
     )?;
     out.set_item(
         "active_nodes",
-        Array1::from_vec(sens.active.iter().map(|a| a.node).collect::<Vec<bool>>()).into_pyarray(py),
+        Array1::from_vec(sens.active.iter().map(|a| a.node).collect::<Vec<bool>>())
+            .into_pyarray(py),
     )?;
     out.set_item(
         "active_xi",

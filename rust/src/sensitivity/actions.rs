@@ -112,6 +112,57 @@ pub fn residual_design_derivatives(
     out
 }
 
+/// ψᵀ ∂R/∂p at `state` for every field of `fields`, `psi` a global vector (3n; only its free
+/// entries count, fixed ones must be 0): the same numbers as the dot products of `psi` with
+/// [`residual_design_derivatives`], accumulated element by element in the same VD pass
+/// without storing the per-field vectors (the adjoint needs nothing else).
+pub fn adjoint_design_products(
+    model: &Model,
+    state: &[f64],
+    fields: &[DesignField],
+    psi: &[f64],
+) -> Vec<f64> {
+    let mut out = vec![0.0; fields.len()];
+    let x = model.nodes();
+    for (group, outs) in fields.chunks(LANES).zip(out.chunks_mut(LANES)) {
+        for (k, el) in model.elements().iter().enumerate() {
+            let [a, b] = el.nodes;
+            let dofs = [3 * a, 3 * a + 1, 3 * a + 2, 3 * b, 3 * b + 1, 3 * b + 2];
+            if dofs.iter().all(|&g| psi[g] == 0.0) || !group.iter().any(|f| f.touches(k, el.nodes))
+            {
+                continue;
+            }
+            let lane = |g: &dyn Fn(&DesignField) -> f64| -> [f64; LANES] {
+                std::array::from_fn(|i| group.get(i).map_or(0.0, g))
+            };
+            let coord = |n: usize, c: usize| VD {
+                re: x[n][c],
+                d: lane(&|f| f.dx[n][c]),
+            };
+            let x1 = [coord(a, 0), coord(a, 1)];
+            let x2 = [coord(b, 0), coord(b, 1)];
+            let ea = VD {
+                re: el.section.ea,
+                d: lane(&|f| f.dea[k]),
+            };
+            let ei = VD {
+                re: el.section.ei,
+                d: lane(&|f| f.dei[k]),
+            };
+            let gas = VD {
+                re: el.section.gas,
+                d: lane(&|f| f.dga[k]),
+            };
+            let p: [VD<LANES>; 6] = std::array::from_fn(|i| VD::constant(state[dofs[i]]));
+            let q = internal_force(x1, x2, ea, ei, gas, el.releases, &p);
+            for (i, o) in outs.iter_mut().enumerate() {
+                *o += (0..6).map(|j| psi[dofs[j]] * q[j].d[i]).sum::<f64>();
+            }
+        }
+    }
+    out
+}
+
 /// K(u)·φ (3n) at `state`, `phi` a global direction (zero at fixed dofs).
 pub fn tangent_action(model: &Model, state: &[f64], phi: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; model.n_dofs()];
@@ -180,6 +231,24 @@ mod tests {
             .map(|g| 1e-3 * ((g as f64 * 0.618).fract() - 0.5))
             .collect();
         let all = residual_design_derivatives(&model, &state, &fields);
+        let psi: Vec<f64> = (0..model.n_dofs())
+            .map(|g| {
+                if model.free_index()[g] == crate::model::NOT_FREE {
+                    0.0
+                } else {
+                    (g as f64 * 0.37).sin()
+                }
+            })
+            .collect();
+        let products = adjoint_design_products(&model, &state, &fields, &psi);
+        for (rp, got) in all.iter().zip(&products) {
+            let want: f64 = rp.iter().zip(&psi).map(|(a, b)| a * b).sum();
+            let big = rp.iter().zip(&psi).map(|(a, b)| (a * b).abs()).sum::<f64>();
+            assert!(
+                (got - want).abs() <= 1e-13 * big.max(1e-300),
+                "{got} vs {want}"
+            );
+        }
         for (f, got) in fields.iter().zip(&all) {
             let want = residual_design_derivative(&model, &state, f);
             let big = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));

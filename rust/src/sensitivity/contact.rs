@@ -219,10 +219,7 @@ fn point_gap(
         D2::constant(sec.gas)
     };
     // offset ∝ h = √(12 EI/EA): d offset = offset (dEI/EI − dEA/EA)/2
-    let offset = c(
-        se.offset,
-        0.5 * se.offset * (dei / sec.ei - dea / sec.ea),
-    );
+    let offset = c(se.offset, 0.5 * se.offset * (dei / sec.ei - dea / sec.ea));
     let mut v = [D2::<NV>::constant(0.0); 7];
     for i in 0..6 {
         v[i] = D2::variable(p6[i], i);
@@ -595,7 +592,11 @@ pub fn press_state(
 /// — `finray_rs.contact.contact_surface`.
 pub fn contact_side_surface(model: &Model) -> Result<Surface> {
     let nodes = model.nodes();
-    let scale = nodes.iter().map(|n| n[1].abs()).fold(0.0, f64::max).max(1e-300);
+    let scale = nodes
+        .iter()
+        .map(|n| n[1].abs())
+        .fold(0.0, f64::max)
+        .max(1e-300);
     let mut skin: Vec<(f64, SkinElement)> = Vec::new();
     for (k, e) in model.elements().iter().enumerate() {
         let [a, b] = e.nodes;
@@ -699,12 +700,7 @@ mod tests {
         let v = d.initial_values();
         let model = d.model(&v).unwrap();
         let surface = contact_side_surface(&model).unwrap();
-        let body = Body::new(
-            Shape::Circle { radius: 0.01 },
-            Pose::default(),
-            0.0,
-        )
-        .unwrap();
+        let body = Body::new(Shape::Circle { radius: 0.01 }, Pose::default(), 0.0).unwrap();
         let pose = Pose {
             x: -0.0105,
             y: 0.03,
@@ -720,7 +716,10 @@ mod tests {
         for i in 0..7 {
             assert!((want.g[i] - got.g[idx(i)]).abs() < 1e-13);
             for j in 0..7 {
-                assert!((want.h[i][j] - got.h[idx(i)][idx(j)]).abs() < 1e-10 * (1.0 + want.h[i][j].abs()));
+                assert!(
+                    (want.h[i][j] - got.h[idx(i)][idx(j)]).abs()
+                        < 1e-10 * (1.0 + want.h[i][j].abs())
+                );
             }
         }
     }
@@ -755,15 +754,20 @@ mod tests {
     fn press_force_gradient_matches_central_differences() {
         let d = FinRayDesign::new(&FinRayParams::default()).unwrap();
         let v = d.initial_values();
-        let vars = [Variable::HContact, Variable::HRib(2), Variable::RibHeight(2), Variable::TopAngle];
+        let vars = [
+            Variable::HContact,
+            Variable::HRib(2),
+            Variable::RibHeight(2),
+            Variable::TopAngle,
+        ];
         let t = 0.012;
         let (model, surface, body, fields, dpose) = press(&d, &v, &vars);
         let (s, _) = press_state(&model, &surface, &body, t, 1e-3, &opts()).unwrap();
         assert!(s.polished && s.n_contacts >= 1);
         // the start pose follows the skin: d x0 / d h_contact = −1/2
         assert!((dpose[0][0] + 0.5).abs() < 1e-12 && dpose[1] == [0.0; 3]);
-        let sens =
-            press_force_sensitivity(&model, &surface, &body, &s, &fields, &dpose, Some(8.0)).unwrap();
+        let sens = press_force_sensitivity(&model, &surface, &body, &s, &fields, &dpose, Some(8.0))
+            .unwrap();
         let (_, peak_grad) = sens.peak.clone().unwrap();
         for (j, var) in vars.iter().enumerate() {
             let x0 = v.get(*var);
@@ -780,11 +784,15 @@ mod tests {
             let (fm, pm, am) = eval(x0 - h);
             let same = |a: &[ActivePoint]| {
                 a.len() == sens.active.len()
-                    && a.iter().zip(&sens.active).all(|(x, y)| {
-                        x.surface_element == y.surface_element && x.node == y.node
-                    })
+                    && a.iter()
+                        .zip(&sens.active)
+                        .all(|(x, y)| x.surface_element == y.surface_element && x.node == y.node)
             };
-            assert!(same(&ap) && same(&am), "{}: the active set changed", var.name());
+            assert!(
+                same(&ap) && same(&am),
+                "{}: the active set changed",
+                var.name()
+            );
             let fd = (fp - fm) / (2.0 * h);
             let ex = sens.push_gradient[j];
             assert!(

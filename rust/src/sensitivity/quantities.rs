@@ -4,7 +4,8 @@
 //! (limit point or bifurcation).
 
 use super::actions::{
-    residual_design_derivatives, tangent_action, tangent_design_action, tangent_state_action,
+    adjoint_design_products, residual_design_derivatives, tangent_action, tangent_design_action,
+    tangent_state_action,
 };
 use super::DesignField;
 use crate::control::continuation::{CriticalKind, CriticalPoint};
@@ -81,10 +82,13 @@ impl<'m> Adjoint<'m> {
 
     /// dJ/dp for each field, J a quantity of the state with ∂J/∂u = `dj_du` (3n; entries at
     /// fixed dofs are ignored) and no explicit dependence on p: dJ/dp = −ψᵀ ∂R/∂p with
-    /// K ψ = ∂J/∂u (one solve).
+    /// K ψ = ∂J/∂u (one solve; ψᵀ ∂R/∂p in one VD pass without storing ∂R/∂p).
     pub fn functional_gradient(&mut self, dj_du: &[f64], fields: &[DesignField]) -> Vec<f64> {
-        let rps = self.design_derivatives(fields);
-        self.functional_gradient_with(dj_du, &rps)
+        let psi = self.solve_global(dj_du);
+        adjoint_design_products(self.ws.model, &self.state, fields, &psi)
+            .into_iter()
+            .map(|v| -v)
+            .collect()
     }
 
     /// ∂R/∂p (3n) at the state for each field: compute once, reuse for every quantity.
@@ -175,6 +179,34 @@ pub fn node_sensitivity(
         value,
         gradient,
     })
+}
+
+/// |(u, w)| [m] of `node` and its gradient for each field by one adjoint solve
+/// (∂|d|/∂u = (u e_u + w e_w)/|d|): the compliance's gradient without the three solves of
+/// [`node_sensitivity`]. A node that does not move has no gradient (an error).
+pub fn magnitude_sensitivity(
+    adj: &mut Adjoint,
+    node: usize,
+    fields: &[DesignField],
+) -> Result<(f64, Vec<f64>)> {
+    let model = adj.model();
+    if node >= model.n_nodes() {
+        return Err(Error::InvalidInput(format!(
+            "node {node} does not exist (the model has {} nodes)",
+            model.n_nodes()
+        )));
+    }
+    let (u, w) = (adj.state()[3 * node], adj.state()[3 * node + 1]);
+    let m = u.hypot(w);
+    if !(m > 0.0) {
+        return Err(Error::InvalidInput(format!(
+            "node {node} does not move: its displacement magnitude has no gradient"
+        )));
+    }
+    let mut dj = vec![0.0; model.n_dofs()];
+    dj[3 * node] = u / m;
+    dj[3 * node + 1] = w / m;
+    Ok((m, adj.functional_gradient(&dj, fields)))
 }
 
 /// The gradient of a critical point's load factor.
