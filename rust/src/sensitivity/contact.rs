@@ -318,6 +318,22 @@ pub fn press_force_sensitivity(
     dpose: &[[f64; 3]],
     q: Option<f64>,
 ) -> Result<PressForceSensitivity> {
+    sensitivity(model, surface, body, s, fields, dpose, q, true)
+}
+
+/// [`press_force_sensitivity`]; `slide` false treats every point as a fixed material point
+/// (for the test that shows the sliding terms are first order).
+#[allow(clippy::too_many_arguments)]
+fn sensitivity(
+    model: &Model,
+    surface: &Surface,
+    body: &MovingBody,
+    s: &SensedState,
+    fields: &[DesignField],
+    dpose: &[[f64; 3]],
+    q: Option<f64>,
+    slide: bool,
+) -> Result<PressForceSensitivity> {
     if dpose.len() != fields.len() {
         return Err(Error::InvalidInput(format!(
             "{} design fields but {} pose derivatives",
@@ -356,7 +372,7 @@ pub fn press_force_sensitivity(
     for a in &active {
         let se = &surface.elements[a.surface_element];
         let p6 = model.element_dofs(se.element, &s.state);
-        let slides = !a.node && s.polished;
+        let slides = slide && !a.node && s.polished;
         let d0 = point_gap(model, se, &p6, a.xi, &body.body, &pose, None);
         gap_residual = gap_residual.max(d0.v.abs());
         base.push(eliminate_xi(&d0, slides));
@@ -769,6 +785,9 @@ mod tests {
         let sens = press_force_sensitivity(&model, &surface, &body, &s, &fields, &dpose, Some(8.0))
             .unwrap();
         let (_, peak_grad) = sens.peak.clone().unwrap();
+        let frozen =
+            sensitivity(&model, &surface, &body, &s, &fields, &dpose, None, false).unwrap();
+        let mut frozen_worst = 0.0f64;
         for (j, var) in vars.iter().enumerate() {
             let x0 = v.get(*var);
             let h = 1e-4 * x0.abs().max(1e-3);
@@ -800,6 +819,8 @@ mod tests {
                 "{}: push FD {fd:.9e} exact {ex:.9e}",
                 var.name()
             );
+            frozen_worst =
+                frozen_worst.max((frozen.push_gradient[j] - fd).abs() / fd.abs().max(1e-300));
             let fdp = (pp - pm) / (2.0 * h);
             assert!(
                 (fdp - peak_grad[j]).abs() <= 1e-6 * peak_grad[j].abs().max(1e-3),
@@ -808,5 +829,9 @@ mod tests {
                 peak_grad[j]
             );
         }
+        // the contact point slides along the skin: freezing it (no Schur complement of ξ in
+        // the gap's Hessian) changes the gradient at first order, far beyond the FD error
+        eprintln!("frozen contact points: worst relative error of d(push)/dp {frozen_worst:.2e}");
+        assert!(frozen_worst > 1e-3, "frozen points agree to {frozen_worst:.2e}");
     }
 }
