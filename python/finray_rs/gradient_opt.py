@@ -736,7 +736,7 @@ def gradient_command(args) -> int:
     travel = getattr(args, "travel", 0.012)
     radius = getattr(args, "radius", 0.010)
     object_height = getattr(args, "object_height", None) or PRESS_HEIGHT
-    press = dict(objective=objective, travel=travel, radius=radius, object_height=object_height)
+    press: dict[str, Any] = dict(objective=objective, travel=travel, radius=radius, object_height=object_height)
     progress = Progress(len(ks) * len(conns) * max(1, starts), "runs", enabled=not args.quiet)
     try:
         if args.workers > 1:
