@@ -84,7 +84,7 @@ def ten_variables(starts: int):
         print("  note: with rib heights free, node 2 (the loaded junction C2) moves with y_rib2")
 
 
-def adjoint_vs_newton(repeats: int = 30):
+def adjoint_vs_newton(repeats: int = 60):
     design = dict(n_crossbeams=2, top_angle=math.radians(40), inclination=math.radians(-10), h=0.0008,
                   elems_per_segment=8)
     f = FinRay(**design)
@@ -96,18 +96,19 @@ def adjoint_vs_newton(repeats: int = 30):
     vals = {"h_contact": 0.8e-3, "h_back": 0.8e-3, "h_ribs": [0.8e-3] * 2, "top_angle": math.radians(40),
             "inclination": math.radians(-10)}
     names = ["h_contact", "h_back", "h_rib1", "h_rib2", "y_rib1", "y_rib2", "top_angle", "inclination"]
-    def measure(full):
-        adj, fac, solve = [], [], []
-        for _ in range(repeats):
+    # the one-solve and three-solve variants alternate, so that the machine's load shifts both alike
+    runs: dict[bool, list] = {False: [], True: []}
+    for _ in range(repeats):
+        for full in (False, True):
             r = _core.finray_design_evaluate(params, vals, names, 2, 0.4, [], full_jacobian=full)
-            adj.append(r["time_adjoint"])
-            fac.append(r["time_adjoint_factorization"])
-            solve.append(r["time_solve"])
-        return (statistics.median(adj), statistics.median([x - y for x, y in zip(adj, fac)]),
-                statistics.median(fac), statistics.median(solve))
+            runs[full].append((r["time_adjoint"], r["time_adjoint_factorization"], r["time_solve"]))
 
-    a1, own1, fac1, solve1 = measure(False)
-    a3, own3, _, _ = measure(True)
+    def med(full, f):
+        return statistics.median(f(*x) for x in runs[full])
+
+    a1, own1 = med(False, lambda a, f, s: a), med(False, lambda a, f, s: a - f)
+    fac1, solve1 = med(False, lambda a, f, s: f), med(False, lambda a, f, s: s)
+    a3, own3 = med(True, lambda a, f, s: a), med(True, lambda a, f, s: a - f)
     print("\n## 3. Adjoint sensitivity vs one Newton iteration (grid optimum, 8 elements per segment, "
           f"{f.model.n_free_dofs} free dofs)\n")
     print(f"one Newton iteration (sweep {prof['sweep'] * 1e6:.0f} us + refactor {prof['refactor'] * 1e6:.0f} us + "
