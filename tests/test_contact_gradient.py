@@ -139,3 +139,35 @@ def test_press_evaluate_bad_input():
     # an object that never reaches the finger: zero force, zero gradient, said plainly
     r = _core.finray_press_evaluate(PARAMS, v, VARS, 0.01, clearance=0.05)
     assert r["n_contacts"] == 0 and r["push"] == 0.0 and np.all(np.asarray(r["push_gradient"]) == 0.0)
+
+
+def test_joint_model_press_force_gradient():
+    """The joint model (JointFinRay: rigid zones ζ, their stiffness factor, the shear factor κ
+    of the Timoshenko elements) through ``model_press_evaluate`` and the fields of
+    ``joint_fields``, against central differences of full contact solves on JointFinRay models
+    built at the perturbed parameters."""
+    from finray_rs import JointFinRay
+    from finray_rs.joint_design import joint_fields
+
+    names = ["rigid_zones", "rigid_factor", "shear_factor"]
+    opts = dict(n_crossbeams=3, elems_per_segment=4)
+    x0 = {"rigid_zones": 0.4, "rigid_factor": 1e3, "shear_factor": 5.0 / 6.0}
+    finger, (dx, dea, dei, dga) = joint_fields(names, **opts)
+    height = 0.0288  # between C1 and C2 of the k = 3 finger
+    # at 6 mm (past ~7 mm the joint model's contact point reaches the rigid zone of C2 and the
+    # contact path needs hundreds of sub-steps: docs/optimization.md)
+    travel = 0.006
+    r = _core.model_press_evaluate(finger.model._core, names, dx, dea, dei, dga, travel, height)
+    assert r["n_contacts"] >= 1 and r["polished"] and r["push"] > 0
+    empty = (np.zeros((0, dx.shape[1], 2)), np.zeros((0, dea.shape[1])), np.zeros((0, dea.shape[1])),
+             np.zeros((0, dea.shape[1])))
+    for j, name in enumerate(names):
+        h = 1e-5 * x0[name]
+        out = []
+        for x in (x0[name] + h, x0[name] - h):
+            m = JointFinRay(**{**opts, name: x}).model._core
+            out.append(_core.model_press_evaluate(m, [], *empty, travel, height))
+        assert all(_signature(o) == _signature(r) for o in out), name
+        fd = (out[0]["push"] - out[1]["push"]) / (2 * h)
+        ex = float(r["push_gradient"][j])
+        assert abs(fd - ex) <= 1e-6 * abs(ex) + 1e-9 * r["push"] / x0[name], (name, fd, ex)

@@ -24,6 +24,7 @@ __all__ = [
     "finray_design_evaluate",
     "model_design_evaluate",
     "finray_press_evaluate",
+    "model_press_evaluate",
 ]
 
 __version__: str
@@ -294,6 +295,15 @@ def finray_press_evaluate(
     "active_xi"/"active_lambda" (per contact point), "polished", "gap_residual",
     "equilibrium_residual", "penetration", "state" (3n,), "newton_iterations",
     "forward_solves", "time_solve", "time_adjoint" [s]."""
+
+def model_press_evaluate(
+    model: Model, names: list[str], dx: NDArray[np.float64], dea: NDArray[np.float64],
+    dei: NDArray[np.float64], dga: NDArray[np.float64], travel: float, height: float,
+    radius: float = 0.010, clearance: float = 0.0, max_step: float = 1e-3, q: float = 8.0,
+    tol: float = 1e-12,
+) -> dict[str, Any]:
+    """:func:`finray_press_evaluate` on any finger model with the design fields dx (nv, n, 2),
+    dea, dei, dga (nv, m) (e.g. finray_rs.joint_design.joint_fields of JointFinRay)."""
 
 def model_design_evaluate(
     model: Model, names: list[str], dx: NDArray[np.float64], dea: NDArray[np.float64],

@@ -585,8 +585,6 @@ fn finray_press_evaluate<'py>(
     q: f64,
     tol: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use crate::contact::sensing::SensingOptions;
-    use crate::sensitivity::contact::{press_force_sensitivity, press_scene, press_state};
     let p = self::params(py, params)?;
     let design = FinRayDesign::new(&p).map_err(|e| err(py, e))?;
     let v = self::values(&design, values)?;
@@ -596,56 +594,110 @@ fn finray_press_evaluate<'py>(
         .map(|n| Variable::parse(n, k))
         .collect::<Result<_, _>>()
         .map_err(|e| err(py, e))?;
-    if !(tol > 0.0 && tol < 1e-3) {
-        return Err(err(
-            py,
-            Error::InvalidInput(format!("tol must be in (0, 1e-3), got {tol}")),
-        ));
-    }
-    if !(q == 0.0 || (q.is_finite() && q >= 2.0)) {
-        return Err(err(
-            py,
-            Error::InvalidInput(format!("q must be 0 (none) or finite and >= 2, got {q}")),
-        ));
-    }
     let y = height.unwrap_or(2.0 * p.height / (k as f64 + 1.0));
-    let run = || -> Result<_, Error> {
+    let run = || -> Result<PressRun, Error> {
         let model = design.model(&v)?;
         let fields = design.fields(&v, &vars)?;
-        let (surface, body, dpose) = press_scene(&model, radius, y, clearance, &fields)?;
-        let mut opts = SensingOptions {
-            max_travel: travel.max(max_step),
-            ..Default::default()
-        };
-        opts.contact.newton.tol = tol;
-        opts.contact.newton.tol_disp = tol;
-        let t = Instant::now();
-        let (state, work) = press_state(&model, &surface, &body, travel, max_step, &opts)?;
-        let t_solve = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let sens = press_force_sensitivity(
-            &model,
-            &surface,
-            &body,
-            &state,
-            &fields,
-            &dpose,
-            (q > 0.0).then_some(q),
-        )?;
-        let t_adj = t.elapsed().as_secs_f64();
-        let elements: Vec<usize> = sens
-            .active
-            .iter()
-            .map(|a| surface.elements[a.surface_element].element)
-            .collect();
-        Ok((state, work, sens, elements, t_solve, t_adj))
+        press(
+            &model, &fields, travel, radius, y, clearance, max_step, q, tol,
+        )
     };
-    let (state, work, sens, elements, t_solve, t_adj) = py.detach(run).map_err(|e| err(py, e))?;
-    let nv = vars.len();
+    let r = py.detach(run).map_err(|e| err(py, e))?;
+    let names: Vec<String> = vars.iter().map(|v| v.name()).collect();
+    press_dict(py, &names, y, r)
+}
+
+/// A solved press scene and its sensitivities.
+struct PressRun {
+    state: crate::contact::sensing::SensedState,
+    work: crate::contact::sensing::Work,
+    sens: crate::sensitivity::contact::PressForceSensitivity,
+    /// model element of each active point
+    elements: Vec<usize>,
+    /// [s]: the contact path, the adjoint
+    times: [f64; 2],
+}
+
+/// The press scene on `model`: solve to `travel` and differentiate (see
+/// `finray_press_evaluate`).
+#[allow(clippy::too_many_arguments)]
+fn press(
+    model: &Model,
+    fields: &[DesignField],
+    travel: f64,
+    radius: f64,
+    height: f64,
+    clearance: f64,
+    max_step: f64,
+    q: f64,
+    tol: f64,
+) -> Result<PressRun, Error> {
+    use crate::contact::sensing::SensingOptions;
+    use crate::sensitivity::contact::{press_force_sensitivity, press_scene, press_state};
+    if !(tol > 0.0 && tol < 1e-3) {
+        return Err(Error::InvalidInput(format!(
+            "tol must be in (0, 1e-3), got {tol}"
+        )));
+    }
+    if !(q == 0.0 || (q.is_finite() && q >= 2.0)) {
+        return Err(Error::InvalidInput(format!(
+            "q must be 0 (none) or finite and >= 2, got {q}"
+        )));
+    }
+    let (surface, body, dpose) = press_scene(model, radius, height, clearance, fields)?;
+    let mut opts = SensingOptions {
+        max_travel: travel.max(max_step),
+        ..Default::default()
+    };
+    opts.contact.newton.tol = tol;
+    opts.contact.newton.tol_disp = tol;
+    let t = Instant::now();
+    let (state, work) = press_state(model, &surface, &body, travel, max_step, &opts)?;
+    let t_solve = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let sens = press_force_sensitivity(
+        model,
+        &surface,
+        &body,
+        &state,
+        fields,
+        &dpose,
+        (q > 0.0).then_some(q),
+    )?;
+    let t_adj = t.elapsed().as_secs_f64();
+    let elements = sens
+        .active
+        .iter()
+        .map(|a| surface.elements[a.surface_element].element)
+        .collect();
+    Ok(PressRun {
+        state,
+        work,
+        sens,
+        elements,
+        times: [t_solve, t_adj],
+    })
+}
+
+/// The Python dict of a press run (keys in `finray_press_evaluate`'s stub).
+fn press_dict<'py>(
+    py: Python<'py>,
+    names: &[String],
+    height: f64,
+    r: PressRun,
+) -> PyResult<Bound<'py, PyDict>> {
+    let PressRun {
+        state,
+        work,
+        sens,
+        elements,
+        times,
+    } = r;
+    let nv = names.len();
     let out = PyDict::new(py);
-    out.set_item("variables", PyList::new(py, vars.iter().map(|v| v.name()))?)?;
-    out.set_item("travel", travel)?;
-    out.set_item("height", y)?;
+    out.set_item("variables", PyList::new(py, names)?)?;
+    out.set_item("travel", state.p[0])?;
+    out.set_item("height", height)?;
     out.set_item(
         "force",
         Array1::from_vec(sens.force.to_vec()).into_pyarray(py),
@@ -672,7 +724,6 @@ fn finray_press_evaluate<'py>(
             out.set_item("peak_gradient", py.None())?;
         }
     }
-    out.set_item("q", q)?;
     out.set_item("max_point_force", sens.max_point_force)?;
     out.set_item("n_contacts", sens.active.len())?;
     out.set_item(
@@ -703,14 +754,52 @@ fn finray_press_evaluate<'py>(
     )?;
     out.set_item("newton_iterations", work.newton_iterations)?;
     out.set_item("forward_solves", work.forward_solves)?;
-    out.set_item("time_solve", t_solve)?;
-    out.set_item("time_adjoint", t_adj)?;
+    out.set_item("time_solve", times[0])?;
+    out.set_item("time_adjoint", times[1])?;
     Ok(out)
+}
+
+/// The press force of any finger model with its exact gradients for the design fields `dx`
+/// (nv, n, 2), `dea`, `dei`, `dga` (nv, m) (e.g. `finray_rs.joint_design.joint_fields` of the
+/// joint model): the press scene of `finray_press_evaluate` (a cylinder of `radius` at
+/// `height` [m], starting at x = −h/2 − R − `clearance` with h the contact side's thickness,
+/// pushed along +x to `travel`); the same dict.
+#[pyfunction]
+#[pyo3(signature = (model, names, dx, dea, dei, dga, travel, height, radius=0.010, clearance=0.0, max_step=1e-3, q=8.0, tol=1e-12))]
+#[allow(clippy::too_many_arguments)]
+fn model_press_evaluate<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, super::PyModel>,
+    names: Vec<String>,
+    dx: PyReadonlyArray3<'py, f64>,
+    dea: PyReadonlyArray2<'py, f64>,
+    dei: PyReadonlyArray2<'py, f64>,
+    dga: PyReadonlyArray2<'py, f64>,
+    travel: f64,
+    height: f64,
+    radius: f64,
+    clearance: f64,
+    max_step: f64,
+    q: f64,
+    tol: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let model: &Model = &model.inner;
+    let fields =
+        fields_from_arrays(model, &names, &dx, &dea, &dei, &dga).map_err(|e| err(py, e))?;
+    let r = py
+        .detach(|| {
+            press(
+                model, &fields, travel, radius, height, clearance, max_step, q, tol,
+            )
+        })
+        .map_err(|e| err(py, e))?;
+    press_dict(py, &names, height, r)
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(finray_design_evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(model_design_evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(finray_press_evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(model_press_evaluate, m)?)?;
     Ok(())
 }
