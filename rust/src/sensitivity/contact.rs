@@ -832,6 +832,9 @@ mod tests {
         // the contact point slides along the skin: freezing it (no Schur complement of ξ in
         // the gap's Hessian) changes the gradient at first order, far beyond the FD error
         eprintln!("frozen contact points: worst relative error of d(push)/dp {frozen_worst:.2e}");
-        assert!(frozen_worst > 1e-3, "frozen points agree to {frozen_worst:.2e}");
+        assert!(
+            frozen_worst > 1e-3,
+            "frozen points agree to {frozen_worst:.2e}"
+        );
     }
 }
