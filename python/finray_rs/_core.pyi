@@ -23,6 +23,8 @@ __all__ = [
     "self_contact",
     "finray_design_evaluate",
     "model_design_evaluate",
+    "finray_press_evaluate",
+    "model_press_evaluate",
 ]
 
 __version__: str
@@ -265,18 +267,43 @@ def self_contact(
 def finray_design_evaluate(
     params: dict[str, Any], values: dict[str, Any], variables: list[str], load_node: int,
     force: float, critical_nodes: list[int], max_force: float = 100.0,
-    critical_tol: float = 1e-12,
+    critical_tol: float = 1e-12, full_jacobian: bool = True,
 ) -> dict[str, Any]:
     """A Fin-Ray design (rust/src/sensitivity) with exact gradients over ``variables``
     (h_contact, h_back, h_rib<j>, y_rib<j>, top_angle, inclination; SI): "compliance" [m/N]
     at contact junction ``load_node`` under ``force`` [N] and its "compliance_gradient"
-    (nv,), "displacement" (3,) and "displacement_jacobian" (3, nv), "volume" [m^3] and its
+    (nv,), "displacement" (3,) and (with ``full_jacobian``: three adjoint solves instead of one)
+    "displacement_jacobian" (3, nv), "volume" [m^3] and its
     gradient, "critical": per junction of ``critical_nodes`` a dict (found, force [N],
     kind, gradient (nv,), symmetry_breaking (nv,), self_contact: None or a dict (force [N],
     gradient (nv,), kind "members"/"below-base") when members touch before the critical point;
     at a bifurcation also located_force, refined, refinement_iterations), "nodes" (n, 2) [m],
     "width" [m], and the times [s] "time_solve", "time_adjoint" (of which
     "time_adjoint_factorization"), "time_critical"; see finray_rs.gradient_opt."""
+
+def finray_press_evaluate(
+    params: dict[str, Any], values: dict[str, Any], variables: list[str], travel: float,
+    radius: float = 0.010, height: float | None = None, clearance: float = 0.0,
+    max_step: float = 1e-3, q: float = 8.0, tol: float = 1e-12,
+) -> dict[str, Any]:
+    """The press force of a Fin-Ray design (rust/src/sensitivity/contact.rs) with exact
+    gradients over ``variables``: a frictionless rigid cylinder of ``radius`` [m] at ``height``
+    [m] (default C2), starting at x = -h_contact/2 - radius - ``clearance``, pushed by ``travel``
+    [m] along +x. "force" (2,) on the finger [N] and "force_jacobian" (2, nv), "push" [N] and
+    "push_gradient" (nv,), "peak" (the q-norm of the point forces [N], None for q = 0) and
+    "peak_gradient", "max_point_force", "n_contacts", "active_elements"/"active_nodes"/
+    "active_xi"/"active_lambda" (per contact point), "polished", "gap_residual",
+    "equilibrium_residual", "penetration", "state" (3n,), "newton_iterations",
+    "forward_solves", "time_solve", "time_adjoint" [s]."""
+
+def model_press_evaluate(
+    model: Model, names: list[str], dx: NDArray[np.float64], dea: NDArray[np.float64],
+    dei: NDArray[np.float64], dga: NDArray[np.float64], travel: float, height: float,
+    radius: float = 0.010, clearance: float = 0.0, max_step: float = 1e-3, q: float = 8.0,
+    tol: float = 1e-12,
+) -> dict[str, Any]:
+    """:func:`finray_press_evaluate` on any finger model with the design fields dx (nv, n, 2),
+    dea, dei, dga (nv, m) (e.g. finray_rs.joint_design.joint_fields of JointFinRay)."""
 
 def model_design_evaluate(
     model: Model, names: list[str], dx: NDArray[np.float64], dea: NDArray[np.float64],

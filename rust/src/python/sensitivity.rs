@@ -16,7 +16,8 @@ use crate::finray::{Connection, FinRayParams, MemberValues};
 use crate::model::Model;
 use crate::sensitivity::finray_design::{DesignValues, FinRayDesign, Variable};
 use crate::sensitivity::quantities::{
-    critical_load_gradient, first_critical_point, node_sensitivity, solve_state, Adjoint,
+    critical_load_gradient, first_critical_point, magnitude_sensitivity, node_sensitivity,
+    solve_state, Adjoint,
 };
 use crate::sensitivity::selfcontact::{self_contact_load, GapFunction, GapKind};
 use crate::sensitivity::DesignField;
@@ -112,9 +113,10 @@ fn volume(model: &Model, e: &[f64], fields: &[DesignField]) -> (f64, Vec<f64>) {
 /// (h_contact, h_back, h_rib<j>, y_rib<j>, top_angle, inclination); `load_node`: contact
 /// junction i of the compliance under `force` [N] along +x (0: none); `critical_nodes`:
 /// junctions whose first critical load (reference 1 N, up to `max_force` N, until |u| of the
-/// node reaches the height) is wanted.
+/// node reaches the height) is wanted. `full_jacobian`: also the Jacobian of the node's
+/// (u, w, θ) (three adjoint solves; false: the compliance's gradient alone, one solve).
 #[pyfunction]
-#[pyo3(signature = (params, values, variables, load_node, force, critical_nodes, max_force=100.0, critical_tol=1e-12))]
+#[pyo3(signature = (params, values, variables, load_node, force, critical_nodes, max_force=100.0, critical_tol=1e-12, full_jacobian=true))]
 #[allow(clippy::too_many_arguments)]
 fn finray_design_evaluate<'py>(
     py: Python<'py>,
@@ -126,6 +128,7 @@ fn finray_design_evaluate<'py>(
     critical_nodes: Vec<usize>,
     max_force: f64,
     critical_tol: f64,
+    full_jacobian: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p = self::params(py, params)?;
     let design = FinRayDesign::new(&p).map_err(|e| err(py, e))?;
@@ -172,7 +175,7 @@ fn finray_design_evaluate<'py>(
     type Out = (
         crate::finray::FinRayMesh,
         (f64, Vec<f64>),
-        Option<([f64; 3], Vec<[f64; 3]>, f64, Vec<f64>)>,
+        Option<([f64; 3], Option<Vec<[f64; 3]>>, f64, Vec<f64>)>,
         Vec<Crit>,
         [f64; 4],
     );
@@ -194,12 +197,25 @@ fn finray_design_evaluate<'py>(
             let t = Instant::now();
             let mut adj = Adjoint::new(&model, &state)?;
             times[3] = t.elapsed().as_secs_f64();
-            let ns = node_sensitivity(&mut adj, mesh.contact_junctions[load_node], &fields)?;
-            let (mag, g) = ns.magnitude();
+            let node = mesh.contact_junctions[load_node];
+            let (value, jac, mag, g) = if full_jacobian {
+                let ns = node_sensitivity(&mut adj, node, &fields)?;
+                let (mag, g) = ns.magnitude();
+                (ns.value, Some(ns.gradient), mag, g)
+            } else {
+                let (mag, g) = magnitude_sensitivity(&mut adj, node, &fields)?;
+                let st = adj.state();
+                (
+                    [st[3 * node], st[3 * node + 1], st[3 * node + 2]],
+                    None,
+                    mag,
+                    g,
+                )
+            };
             times[1] = t.elapsed().as_secs_f64();
             Some((
-                ns.value,
-                ns.gradient.clone(),
+                value,
+                jac,
                 mag / force,
                 g.iter().map(|x| x / force).collect(),
             ))
@@ -314,10 +330,12 @@ fn finray_design_evaluate<'py>(
             "displacement",
             Array1::from_vec(value.to_vec()).into_pyarray(py),
         )?;
-        out.set_item(
-            "displacement_jacobian",
-            Array2::from_shape_fn((3, nv), |(r, j)| grad[j][r]).into_pyarray(py),
-        )?;
+        if let Some(grad) = grad {
+            out.set_item(
+                "displacement_jacobian",
+                Array2::from_shape_fn((3, nv), |(r, j)| grad[j][r]).into_pyarray(py),
+            )?;
+        }
         out.set_item("compliance", c)?;
         out.set_item("compliance_gradient", Array1::from_vec(cg).into_pyarray(py))?;
     }
@@ -545,8 +563,243 @@ fn model_design_evaluate<'py>(
     Ok(out)
 }
 
+/// The press force of a Fin-Ray design with its exact gradients (docs/optimization.md, grasp
+/// objectives): the finger pressed by a frictionless rigid cylinder of radius `radius` [m] at
+/// height `height` [m] (fixed in space), starting at x = −h_contact/2 − R − `clearance` and
+/// moving along +x to `travel` [m] in steps of at most `max_step` [m] (the polished contact
+/// state of `crate::contact::sensing`). `params`, `values`, `variables` as in
+/// `finray_design_evaluate`; `q`: the point-force norm's exponent (0: none).
+#[pyfunction]
+#[pyo3(signature = (params, values, variables, travel, radius=0.010, height=None, clearance=0.0, max_step=1e-3, q=8.0, tol=1e-12))]
+#[allow(clippy::too_many_arguments)]
+fn finray_press_evaluate<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyDict>,
+    values: &Bound<'py, PyDict>,
+    variables: Vec<String>,
+    travel: f64,
+    radius: f64,
+    height: Option<f64>,
+    clearance: f64,
+    max_step: f64,
+    q: f64,
+    tol: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p = self::params(py, params)?;
+    let design = FinRayDesign::new(&p).map_err(|e| err(py, e))?;
+    let v = self::values(&design, values)?;
+    let k = design.n_crossbeams();
+    let vars: Vec<Variable> = variables
+        .iter()
+        .map(|n| Variable::parse(n, k))
+        .collect::<Result<_, _>>()
+        .map_err(|e| err(py, e))?;
+    let y = height.unwrap_or(2.0 * p.height / (k as f64 + 1.0));
+    let run = || -> Result<PressRun, Error> {
+        let model = design.model(&v)?;
+        let fields = design.fields(&v, &vars)?;
+        press(
+            &model, &fields, travel, radius, y, clearance, max_step, q, tol,
+        )
+    };
+    let r = py.detach(run).map_err(|e| err(py, e))?;
+    let names: Vec<String> = vars.iter().map(|v| v.name()).collect();
+    press_dict(py, &names, y, r)
+}
+
+/// A solved press scene and its sensitivities.
+struct PressRun {
+    state: crate::contact::sensing::SensedState,
+    work: crate::contact::sensing::Work,
+    sens: crate::sensitivity::contact::PressForceSensitivity,
+    /// model element of each active point
+    elements: Vec<usize>,
+    /// [s]: the contact path, the adjoint
+    times: [f64; 2],
+}
+
+/// The press scene on `model`: solve to `travel` and differentiate (see
+/// `finray_press_evaluate`).
+#[allow(clippy::too_many_arguments)]
+fn press(
+    model: &Model,
+    fields: &[DesignField],
+    travel: f64,
+    radius: f64,
+    height: f64,
+    clearance: f64,
+    max_step: f64,
+    q: f64,
+    tol: f64,
+) -> Result<PressRun, Error> {
+    use crate::contact::sensing::SensingOptions;
+    use crate::sensitivity::contact::{press_force_sensitivity, press_scene, press_state};
+    if !(tol > 0.0 && tol < 1e-3) {
+        return Err(Error::InvalidInput(format!(
+            "tol must be in (0, 1e-3), got {tol}"
+        )));
+    }
+    if !(q == 0.0 || (q.is_finite() && q >= 2.0)) {
+        return Err(Error::InvalidInput(format!(
+            "q must be 0 (none) or finite and >= 2, got {q}"
+        )));
+    }
+    let (surface, body, dpose) = press_scene(model, radius, height, clearance, fields)?;
+    let mut opts = SensingOptions {
+        max_travel: travel.max(max_step),
+        ..Default::default()
+    };
+    opts.contact.newton.tol = tol;
+    opts.contact.newton.tol_disp = tol;
+    let t = Instant::now();
+    let (state, work) = press_state(model, &surface, &body, travel, max_step, &opts)?;
+    let t_solve = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let sens = press_force_sensitivity(
+        model,
+        &surface,
+        &body,
+        &state,
+        fields,
+        &dpose,
+        (q > 0.0).then_some(q),
+    )?;
+    let t_adj = t.elapsed().as_secs_f64();
+    let elements = sens
+        .active
+        .iter()
+        .map(|a| surface.elements[a.surface_element].element)
+        .collect();
+    Ok(PressRun {
+        state,
+        work,
+        sens,
+        elements,
+        times: [t_solve, t_adj],
+    })
+}
+
+/// The Python dict of a press run (keys in `finray_press_evaluate`'s stub).
+fn press_dict<'py>(
+    py: Python<'py>,
+    names: &[String],
+    height: f64,
+    r: PressRun,
+) -> PyResult<Bound<'py, PyDict>> {
+    let PressRun {
+        state,
+        work,
+        sens,
+        elements,
+        times,
+    } = r;
+    let nv = names.len();
+    let out = PyDict::new(py);
+    out.set_item("variables", PyList::new(py, names)?)?;
+    out.set_item("travel", state.p[0])?;
+    out.set_item("height", height)?;
+    out.set_item(
+        "force",
+        Array1::from_vec(sens.force.to_vec()).into_pyarray(py),
+    )?;
+    out.set_item(
+        "force_jacobian",
+        Array2::from_shape_fn((2, nv), |(r, j)| sens.force_gradient[j][r]).into_pyarray(py),
+    )?;
+    out.set_item("push", sens.push)?;
+    out.set_item(
+        "push_gradient",
+        Array1::from_vec(sens.push_gradient.clone()).into_pyarray(py),
+    )?;
+    match &sens.peak {
+        Some((val, g)) => {
+            out.set_item("peak", *val)?;
+            out.set_item(
+                "peak_gradient",
+                Array1::from_vec(g.clone()).into_pyarray(py),
+            )?;
+        }
+        None => {
+            out.set_item("peak", py.None())?;
+            out.set_item("peak_gradient", py.None())?;
+        }
+    }
+    out.set_item("max_point_force", sens.max_point_force)?;
+    out.set_item("n_contacts", sens.active.len())?;
+    out.set_item(
+        "active_elements",
+        Array1::from_vec(elements).into_pyarray(py),
+    )?;
+    out.set_item(
+        "active_nodes",
+        Array1::from_vec(sens.active.iter().map(|a| a.node).collect::<Vec<bool>>())
+            .into_pyarray(py),
+    )?;
+    out.set_item(
+        "active_xi",
+        Array1::from_vec(sens.active.iter().map(|a| a.xi).collect::<Vec<f64>>()).into_pyarray(py),
+    )?;
+    out.set_item(
+        "active_lambda",
+        Array1::from_vec(sens.active.iter().map(|a| a.lambda).collect::<Vec<f64>>())
+            .into_pyarray(py),
+    )?;
+    out.set_item("polished", sens.polished)?;
+    out.set_item("gap_residual", sens.gap_residual)?;
+    out.set_item("equilibrium_residual", state.residual)?;
+    out.set_item("penetration", state.penetration)?;
+    out.set_item(
+        "state",
+        Array1::from_vec(state.state.clone()).into_pyarray(py),
+    )?;
+    out.set_item("newton_iterations", work.newton_iterations)?;
+    out.set_item("forward_solves", work.forward_solves)?;
+    out.set_item("time_solve", times[0])?;
+    out.set_item("time_adjoint", times[1])?;
+    Ok(out)
+}
+
+/// The press force of any finger model with its exact gradients for the design fields `dx`
+/// (nv, n, 2), `dea`, `dei`, `dga` (nv, m) (e.g. `finray_rs.joint_design.joint_fields` of the
+/// joint model): the press scene of `finray_press_evaluate` (a cylinder of `radius` at
+/// `height` [m], starting at x = −h/2 − R − `clearance` with h the contact side's thickness,
+/// pushed along +x to `travel`); the same dict.
+#[pyfunction]
+#[pyo3(signature = (model, names, dx, dea, dei, dga, travel, height, radius=0.010, clearance=0.0, max_step=1e-3, q=8.0, tol=1e-12))]
+#[allow(clippy::too_many_arguments)]
+fn model_press_evaluate<'py>(
+    py: Python<'py>,
+    model: PyRef<'py, super::PyModel>,
+    names: Vec<String>,
+    dx: PyReadonlyArray3<'py, f64>,
+    dea: PyReadonlyArray2<'py, f64>,
+    dei: PyReadonlyArray2<'py, f64>,
+    dga: PyReadonlyArray2<'py, f64>,
+    travel: f64,
+    height: f64,
+    radius: f64,
+    clearance: f64,
+    max_step: f64,
+    q: f64,
+    tol: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let model: &Model = &model.inner;
+    let fields =
+        fields_from_arrays(model, &names, &dx, &dea, &dei, &dga).map_err(|e| err(py, e))?;
+    let r = py
+        .detach(|| {
+            press(
+                model, &fields, travel, radius, height, clearance, max_step, q, tol,
+            )
+        })
+        .map_err(|e| err(py, e))?;
+    press_dict(py, &names, height, r)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(finray_design_evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(model_design_evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(finray_press_evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(model_press_evaluate, m)?)?;
     Ok(())
 }
