@@ -444,8 +444,8 @@ class ContactForceEstimator:
             :class:`ContactForceEstimateSequence` with ``times`` (k,) [s] per frame.
 
         Raises:
-            as :meth:`estimate`, the message naming the failing frame; the exception's
-            ``.partial`` holds the sequence of the frames before it.
+            FinRayError: the errors of :meth:`estimate`, the message naming the failing
+                frame; the exception's ``.partial`` holds the sequence of the frames before it.
         """
         f = real_array("frames", frames)
         k = len(self.markers)

@@ -71,10 +71,14 @@ class DrawnFrame:
 
     Attributes:
         model: the :class:`finray_rs.Model`.
-        nodes: (n, 2) [m]; elements: (m, 2); layer: (m,) layer name of each element;
-        thickness: (m,) in-plane thickness h [m]; junctions: (j, 2) [m] the points where
-        drawn segments meet or end (the nodes of the drawing before meshing), with
-        ``junction_nodes`` (j,) their node indices; units: the drawing's unit (e.g. "mm").
+        nodes: (n, 2) [m].
+        elements: (m, 2).
+        layer: (m,) layer name of each element.
+        thickness: (m,) in-plane thickness h [m].
+        junctions: (j, 2) [m] the points where drawn segments meet or end (the nodes of the
+            drawing before meshing).
+        junction_nodes: (j,) their node indices.
+        units: the drawing's unit (e.g. "mm").
     """
 
     model: Model
