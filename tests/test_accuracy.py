@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 import pytest
 
@@ -238,6 +239,49 @@ def test_solve_with_objects_prints_every_contact_force_within_its_target(tmp_pat
     sc = load_scene(str(scene))
     ref = _solve_contact(build_finger("paper", sc.fingers[0].params, elems_per_segment=32), sc)["force_N"][-1][0]
     assert abs(mag - math.hypot(*ref)) <= 5e-3 * mag
+
+
+_PRESS = Path(__file__).resolve().parents[1] / "examples" / "press_cylinder.toml"
+
+
+def _press_rows(out: str) -> list:
+    return [ln for ln in out.splitlines() if ln.strip().startswith("travel")]
+
+
+def test_the_press_example_prints_every_contact_force_within_its_target(capsys):
+    """`finray solve examples/press_cylinder.toml` (paper model, the default with objects; 4
+    steps to 10 mm): every printed |F|, Fx, Fy has an estimated error within 0.5 % of |F|, and
+    each |F| is within that of a 64-element-per-segment solve (an independent, finer mesh)."""
+    from finray_rs.cli import main
+    from finray_rs.scene import _solve_contact, load_scene
+
+    assert main(["solve", str(_PRESS)]) == 0
+    rows = _press_rows(capsys.readouterr().out)
+    assert len(rows) == 5
+    sc = load_scene(str(_PRESS))
+    ref = _solve_contact(build_finger("paper", sc.fingers[0].params, elems_per_segment=64), sc)["force_N"]
+    for row, forces in zip(rows, ref):
+        nums = list(_numbers(row))
+        assert len(nums) == 3, row
+        mag = nums[0][1]
+        for line, v, e, flagged in nums:
+            assert not flagged and e <= 5e-3 * mag + 5e-5, line
+        assert abs(mag - math.hypot(*forces[0])) <= 5e-3 * mag + 5e-5, (row, forces[0])
+
+
+@pytest.mark.xfail(strict=True, reason="Fy at 7.5 mm does not converge with Timoshenko elements: the contact "
+                   "skin is the Euler-Bernoulli Hermite cubic (rust/src/contact/skin.rs; finray_rs.contact_accuracy)")
+def test_the_press_example_in_the_joint_model_prints_every_contact_force_within_its_target(capsys):
+    from finray_rs.cli import main
+
+    assert main(["solve", str(_PRESS), "--model", "joint"]) == 0
+    rows = _press_rows(capsys.readouterr().out)
+    assert len(rows) == 5
+    for row in rows:
+        nums = list(_numbers(row))
+        mag = nums[0][1]
+        for line, v, e, flagged in nums:
+            assert not flagged and e <= 5e-3 * mag + 5e-5, line
 
 
 def test_the_tradeoff_figure_draws_the_front_at_its_reevaluated_values_with_errors():

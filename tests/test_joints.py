@@ -52,7 +52,7 @@ def test_joint_model_node_is_the_contact_junction():
 
 def test_joint_model_without_options_equals_plain_finray():
     plain = fr.FinRay(elems_per_segment=8)
-    joint = JointFinRay(rigid_zones=0.0, timoshenko=False, elems_per_segment=8)
+    joint = JointFinRay(rigid_zones=0.0, timoshenko=False, load_at="centerline", elems_per_segment=8)
     for i in (1, 3):
         a = plain.solve(i, 0.6).displacements[plain.node(i)]
         b = joint.solve(i, 0.6).displacements[joint.node(i)]
@@ -123,3 +123,36 @@ def test_joint_model_defaults_meet_the_targets_on_every_stored_continuum_scene()
         )
         e = np.abs(100 * error_table(sc, beam))
         assert e.mean() <= 1.0 and e.max() <= 2.0, (name, e.mean(), e.max())
+
+
+def test_surface_load_is_the_centerline_load_plus_the_moment_of_its_arm():
+    # load_at="surface": the force acts h/2 outside the centerline, on a rigid arm. A dead load's
+    # equilibrium depends on the final state only, so the same state must balance the force at
+    # the centerline plus the arm's moment r(θ) × F at that state (θ the junction's rotation),
+    # solved as an ordinary dead load on the centerline model (another code path: no arm).
+    h, F = 1e-3, 0.8
+    surf = JointFinRay(elems_per_segment=8)
+    cent = JointFinRay(load_at="centerline", elems_per_segment=8)
+    k = surf.n_crossbeams
+    assert len(surf.nodes) == len(cent.nodes) + k and len(surf.elements) == len(cent.elements) + k
+    for i in (1, 4):
+        c = surf.node(i)
+        arm = surf.nodes[surf.load_nodes[i]] - surf.nodes[c]
+        assert np.allclose(arm, [-h / 2, 0.0], atol=1e-15)  # the outer face x = -h/2
+        a = surf.solve(i, F)
+        th = a.displacements[c, 2]
+        r = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]) @ arm
+        loads = cent.point_load(i, F)
+        loads[c, 2] = r[0] * 0.0 - r[1] * F  # z of r × (F, 0)
+        b = cent.model.solve(loads)
+        n = len(cent.nodes)
+        d = np.abs(a.displacements[:n, :2] - b.displacements[:, :2]).max()
+        assert d <= 1e-5 * np.abs(b.displacements[:, :2]).max(), (i, d)
+        # and the moment matters: the centerline load alone is off by more than 100x that
+        e = np.abs(a.displacements[:n, :2] - cent.solve(i, F).displacements[:, :2]).max()
+        assert e > 1e-3 * np.abs(b.displacements[:, :2]).max(), (i, e)
+
+
+def test_bad_load_at_raises_model_error():
+    with pytest.raises(ModelError, match="load_at"):
+        JointFinRay(load_at="skin")

@@ -6,11 +6,22 @@ estimated discretization error.
 the finger's equilibrium and converges as h² like a displacement (measured for the pressed
 cantilever against the elastica: 3.9e-3, 1.2e-3, 3.1e-4, 9.6e-5 at 8 to 64 elements,
 tests/test_contact_elastica.py). :func:`accurate_contact` therefore solves the same press on
-4, 8, 16, ... elements per segment (:func:`finray_rs.accuracy.converge`) until the magnitude of
-every object's force at every reported travel meets :data:`finray_rs.accuracy.FORCE_TARGET`
-(0.5 %) of itself, and returns the finest mesh's result with the Richardson error of each force
-component and magnitude. A force that is zero on the three finest meshes (an object not yet
-touching) is exact.
+4, 8, 16, ... elements per segment (:func:`finray_rs.accuracy.converge`) until every printed
+number — the magnitude and both components of every object's force at every reported travel —
+meets :data:`finray_rs.accuracy.FORCE_TARGET` (0.5 %) of the force's magnitude, and returns the
+finest mesh's result with the Richardson error of each. A force that is zero on the three finest
+meshes (an object not yet touching) is exact.
+
+Measured (``finray solve examples/press_cylinder.toml``, a 10 mm cylinder pressed 10 mm into
+the default finger at C2 in 4 steps): the paper model (the default of a scene with objects)
+meets the target on 16 elements per segment, every |F|, Fx and Fy. The joint model
+(``--model joint``) meets it on every |F|, but Fy at 7.5 mm wanders by about 1e-3 N between 16,
+32 and 64 elements (no contraction: printed ``± ?`` with ``!``): its Timoshenko elements are
+meshed finer than their thickness, and the skin of a contact element
+(rust/src/contact/skin.rs) is the Euler–Bernoulli Hermite cubic of the end rotations, which
+for a shear-deformable element adds a bulge and a slope error of the order of the shear strain
+that does not shrink with the element. The Euler–Bernoulli joint model (``timoshenko=False``)
+converges at h² there.
 """
 
 from __future__ import annotations
@@ -32,7 +43,8 @@ def accurate_contact(spec, scene, model: str, *, target: float = FORCE_TARGET,
                      max_elems: int = CONTACT_MAX_ELEMS) -> dict:
     """The scene's press (``scene.objects``, ``scene.travel``, ``scene.steps``) against the
     finger of ``spec`` (a :class:`finray_rs.scene.FingerSpec`) in ``model``, on the uniform mesh
-    meeting ``target`` (relative, on every force magnitude).
+    meeting ``target`` (relative to each force's magnitude, on the magnitude and on both
+    components).
 
     Returns the dict of :func:`finray_rs.scene._solve_contact` on the finest mesh evaluated,
     plus ``force_error_N`` (per station, per object: the error of (Fx, Fy, |F|) [N]),
@@ -56,10 +68,8 @@ def accurate_contact(spec, scene, model: str, *, target: float = FORCE_TARGET,
         s, b, _ = key  # (station, object, component)
         return target * vals[(s, b, "abs")]
 
-    def required(key: Any, label: Any) -> bool:
-        return key[2] == "abs"  # the magnitudes drive the mesh; the components are estimated too
-
-    conv = converge(evaluate, tolerance, max_elems=max_elems, required=required)
+    # every printed number (|F|, Fx, Fy) drives the mesh, each against target·|F|
+    conv = converge(evaluate, tolerance, max_elems=max_elems)
     out = dict(conv.result)
     est = conv.estimates
     out["force_error_N"] = [[[est[(s, b, c)].error for c in ("x", "y", "abs")] for b in range(len(forces))]

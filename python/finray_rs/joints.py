@@ -14,6 +14,14 @@ of junctions) with these options:
 * ``timoshenko``: shear-deformable elements (κ = 5/6, G = E/(2(1+ν))).
 * ``modulus``: "plane_stress" (E, the default) or "plane_strain" (E / (1 − ν²), the modulus of a
   strip whose width b ≫ h keeps its cross-section from contracting sideways).
+* ``load_at``: where a force "at Ci" acts. "surface" (the default): on the contact side's outer
+  face, h/2 from the centerline — where a contact force acts, and where the continuum reference
+  applies it. The face point is a node joined to Ci by a rigid arm (one element of length h/2
+  normal to the contact side, E·A, E·I and κGA times ``rigid_factor``; it lies inside the contact
+  strip and is not part of its skin). So when the junction turns by θ the dead force F has the
+  moment F·(h/2)·sin θ about the centerline, which a centerline load lacks (0.23 rad at C1 under
+  0.8 N on the default finger: the C1 load's error then no longer grows with the force).
+  "centerline": at the junction node itself (the paper's point load).
 
 SI units; angles in radians. Needs only the compiled core.
 """
@@ -53,6 +61,8 @@ class JointFinRay:
             (docs/validation.md). A zone shorter than :data:`MIN_ZONE` (1e-6) of its
             segment is dropped: the joint is a point joint there.
         tip_zone: ζ at the tip (default: ``rigid_zones``).
+        load_at: "surface" (default) or "centerline": where :meth:`point_load` puts a force at
+            Ci, i = 1..k (module docstring); C0 and the tip T are always loaded at their node.
         modulus: "plane_stress" or "plane_strain"; nu: Poisson's ratio (plane strain, shear
             modulus G = E/(2(1+ν))).
         timoshenko: shear-deformable elements with κGA, κ = ``shear_factor`` (5/6, a
@@ -71,7 +81,9 @@ class JointFinRay:
 
     Attributes: ``model`` (the :class:`Model`), ``nodes`` (n, 2), ``elements`` (m, 2),
     ``contact_junctions`` / ``back_junctions`` (k + 2,) node indices, ``finger`` (the FinRay
-    that fixed the geometry), ``zones`` (dict (segment, end) -> zone length [m]).
+    that fixed the geometry), ``zones`` (dict (segment, end) -> zone length [m]),
+    ``load_nodes`` (dict i -> node index where a force at Ci acts; the surface nodes are the
+    last k nodes, their arms the last k elements, with ``load_at="surface"``).
     """
 
     def __init__(
@@ -79,6 +91,7 @@ class JointFinRay:
         *,
         rigid_zones: float = 0.4,
         tip_zone: float | None = None,
+        load_at: str = "surface",
         modulus: str = "plane_stress",
         nu: float = 0.3,
         timoshenko: bool = True,
@@ -93,6 +106,8 @@ class JointFinRay:
                 raise ModelError(f"{key} is given twice")
         rigid_zones = number("rigid_zones", rigid_zones, nonnegative=True, error=ModelError)
         tip_zone = rigid_zones if tip_zone is None else number("tip_zone", tip_zone, nonnegative=True, error=ModelError)
+        if not isinstance(load_at, str) or load_at not in ("surface", "centerline"):
+            raise ModelError(f'load_at must be "surface" or "centerline", got {load_at!r}')
         if not isinstance(modulus, str) or modulus not in ("plane_stress", "plane_strain"):
             raise ModelError(f'modulus must be "plane_stress" or "plane_strain", got {modulus!r}')
         nu = number("nu", nu, error=ModelError)
@@ -190,13 +205,33 @@ class JointFinRay:
                 eI.append(I[e])
                 eGA.append(shear_factor * G[e] * A[e] * c)
                 releases.append((bool(rel_src[e, 0]) and j == 0, bool(rel_src[e, 1]) and j == n_el - 1))
+        # the load points on the contact side's outer face (load_at="surface"), after every
+        # segment's nodes and elements so that those keep their indices
+        load_nodes = {i: int(cj[i]) for i in range(k + 2)}
+        if load_at == "surface":
+            for i in range(1, k + 1):
+                c = int(cj[i])
+                d = _unit(X[cj[i + 1]] - X[cj[i - 1]])  # the contact side's direction at Ci
+                n_out = np.array([-d[1], d[0]])
+                if n_out @ (X[bj[i]] - X[c]) > 0:
+                    n_out = -n_out  # the outer face is the one away from the back side
+                e = i - 1  # the contact segment C(i-1)-Ci: the contact side's section at Ci
+                nodes.append(X[c] + 0.5 * h[e] * n_out)
+                load_nodes[i] = len(nodes) - 1
+                elements.append((c, load_nodes[i]))
+                eE.append(E[e] * rigid_factor)
+                eA.append(A[e])
+                eI.append(I[e])
+                eGA.append(shear_factor * G[e] * A[e] * rigid_factor)
+                releases.append((False, False))
+        self.load_nodes = load_nodes
         self.nodes = np.array(nodes)
         self.elements = np.array(elements, dtype=np.int64)
         self.height, self.width, self.top_angle = f.height, f.width, f.top_angle
         self.inclination, self.connection, self.tip = f.inclination, f.connection, f.tip
         self.elems_per_segment = int(elems_per_segment)
         self.segment_elems = None if segment_elems is None else tuple(counts)
-        self.options = {"rigid_zones": rigid_zones, "tip_zone": tip_zone, "modulus": modulus, "nu": nu,
+        self.options = {"rigid_zones": rigid_zones, "tip_zone": tip_zone, "load_at": load_at, "modulus": modulus, "nu": nu,
                         "timoshenko": timoshenko, "shear_factor": shear_factor, "rigid_factor": rigid_factor}
         self.contact_junctions = np.asarray(cj)
         self.back_junctions = np.asarray(bj)
@@ -218,11 +253,13 @@ class JointFinRay:
         return self.finger.node(i)
 
     def point_load(self, i: int, force) -> np.ndarray:
-        """(n, 3) loads: the dead force at Ci: a magnitude F [N] = (F, 0), or (fx, fy) [N]."""
+        """(n, 3) loads: the dead force at Ci: a magnitude F [N] = (F, 0), or (fx, fy) [N], on
+        the node ``load_nodes[i]`` (the outer face's point with ``load_at="surface"``)."""
         from .finray import force_vector
 
         loads = np.zeros((len(self.nodes), 3))
-        loads[self.node(i), :2] = force_vector(force)
+        node = self.node(i)  # checks i
+        loads[self.load_nodes.get(int(i), node), :2] = force_vector(force)
         return loads
 
     def solve(self, node: int, force, **options) -> Solution:
@@ -258,7 +295,7 @@ class JointFinRay:
         return (
             f"JointFinRay(height={self.height}, width={self.width:.6g}, n_crossbeams={self.n_crossbeams}, "
             f"inclination={np.degrees(self.inclination):.3g} deg, connection={self.connection!r}, "
-            f"rigid_zones={o['rigid_zones']:g}, timoshenko={o['timoshenko']}, modulus={o['modulus']!r}, {mesh})"
+            f"rigid_zones={o['rigid_zones']:g}, load_at={o['load_at']!r}, timoshenko={o['timoshenko']}, modulus={o['modulus']!r}, {mesh})"
         )
 
 

@@ -178,9 +178,17 @@ def _collapse(args) -> int:
 def _convergence(args) -> int:
     import math
 
-    from .convergence import continuum_convergence
+    from .convergence import continuum_convergence, merge_convergence
 
     res = continuum_convergence(args.scene, factors=tuple(args.factors), nodes=args.nodes)
+    if args.merge and Path(args.out).exists():
+        with open(args.out, encoding="utf-8") as fh:
+            old = json.load(fh)
+        try:
+            res = merge_convergence(old, res)
+        except ValueError as exc:
+            print(f"--merge: {exc}", file=sys.stderr)
+            return 2
 
     def clean(o):
         if isinstance(o, float) and not math.isfinite(o):
@@ -228,6 +236,8 @@ def main(argv=None) -> int:
     cv.add_argument("--factors", type=int, nargs=3, default=[2, 4, 8], help="sizes h / factor (default 2 4 8)")
     cv.add_argument("--nodes", type=int, nargs="*", default=None, help="loaded nodes (default 1..k)")
     cv.add_argument("--out", default=str(Path(__file__).with_name("continuum_convergence.json")))
+    cv.add_argument("--merge", action="store_true", help="add the loaded nodes to an existing output JSON of the "
+                    "same scene, sizes and forces (the others are kept)")
     sub.add_parser("collapse", help="collapse loads, continuum vs beam models (needs gmsh; about 30 min)")
     hg = sub.add_parser("hinge", help="pinned rib ends vs a continuum with necks (needs gmsh; several minutes)")
     hg.add_argument("--necks", type=float, nargs="*", default=None, help="neck thicknesses [m] (default 0.5, 0.35, "

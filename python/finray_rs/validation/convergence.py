@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-__all__ = ["continuum_convergence", "richardson_vector"]
+__all__ = ["continuum_convergence", "merge_convergence", "richardson_vector"]
 
 
 def richardson_vector(d1, d2, d3) -> tuple[np.ndarray, float, float]:
@@ -63,3 +63,29 @@ def continuum_convergence(name: str = "default", *, factors=(2, 4, 8), forces=(0
             table[i].append(row)
     return {"scene": name, "sizes": [h / f for f in factors], "points": labels, "forces": list(forces),
             "runs": runs, "points_error": table}
+
+
+def merge_convergence(old: dict, new: dict) -> dict:
+    """``old`` with the loaded nodes of ``new`` added (both :func:`continuum_convergence`
+    results of one scene, sizes and forces); a node in both takes ``new``'s runs. Each run's
+    solve time becomes the sum, and ``time_solve_s_by_nodes`` keeps the parts. Raises
+    ValueError when scene, sizes, forces or points differ."""
+    for key in ("scene", "sizes", "forces", "points"):
+        if old.get(key) != new.get(key):
+            raise ValueError(f"{key} differs: {old.get(key)!r} (stored) against {new.get(key)!r}")
+    out = dict(old)
+    runs = []
+    for r_old, r_new in zip(old["runs"], new["runs"]):
+        if r_old["mesh"]["n_dofs"] != r_new["mesh"]["n_dofs"]:
+            raise ValueError(f"mesh differs: {r_old['mesh']['n_dofs']} against {r_new['mesh']['n_dofs']} dofs")
+        r = dict(r_old)
+        r["cases"] = {**r_old["cases"], **r_new["cases"]}
+        parts = dict(r_old.get("time_solve_s_by_nodes", {",".join(r_old["cases"]): r_old["time_solve_s"]}))
+        parts[",".join(r_new["cases"])] = r_new["time_solve_s"]
+        r["time_solve_s_by_nodes"] = parts
+        r["time_solve_s"] = round(sum(parts.values()), 2)
+        r["newton_iterations"] = r_old["newton_iterations"] + r_new["newton_iterations"]
+        runs.append(r)
+    out["runs"] = runs
+    out["points_error"] = {**old["points_error"], **new["points_error"]}
+    return out
