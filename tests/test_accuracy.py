@@ -125,7 +125,7 @@ def test_the_main_job_prints_no_number_above_its_target(capsys):
 
 def test_joint_model_is_first_class():
     j = fr.JointFinRay(elems_per_segment=8)
-    assert repr(j).startswith("JointFinRay(") and "rigid_zones=0.4" in repr(j)
+    assert repr(j).startswith("JointFinRay(") and "rigid_zones=0.38" in repr(j)
     a = j.max_allowable_force(4)
     assert a.kind == "limit" and 1.5 < a.force < 1.8
     sols = j.solve_many([(2, 0.8), (4, 0.4)])

@@ -65,10 +65,16 @@ def test_rigid_zone_lengths_follow_the_overlap_geometry():
     h = 1e-3
     # contact side segment 1 (C1 -> C2) meets the horizontal ribs at right angles: ζ·h/2
     assert J.zones[(1, 0)] == pytest.approx(z * h / 2)
-    # rib 1 (segment 2(k+1)) at the back side: ζ·h/(2 sin γ), γ between rib and back side
+    # rib 1 (segment 2(k+1)) at the back side, an angle γ off it: its far edge leaves the back
+    # side's strip at h/(2 sin γ) + (h/2) cot γ
     k = J.n_crossbeams
     gamma = math.atan2(fr.FinRay().height, fr.FinRay().width)  # back side vs horizontal
-    assert J.zones[(2 * (k + 1), 1)] == pytest.approx(z * h / (2 * math.sin(gamma)))
+    assert J.zones[(2 * (k + 1), 1)] == pytest.approx(z * (h / (2 * math.sin(gamma)) + h / (2 * math.tan(gamma))))
+    # the back side at B1 (the rib at γ on its upper side, π − γ on its lower): the rib's footprint
+    # on the back side's inner face, h/sin γ long, centred (h/2) cot γ above B1
+    up, down = (k + 1) + 1, (k + 1) + 0  # back segments B1-B2 (starts at B1), B0-B1 (ends at B1)
+    assert J.zones[(up, 0)] == pytest.approx(z * (h / (2 * math.sin(gamma)) + h / (2 * math.tan(gamma))))
+    assert J.zones[(down, 1)] == pytest.approx(z * (h / (2 * math.sin(gamma)) - h / (2 * math.tan(gamma))))
     # no zone at the clamped base
     assert J.zones[(0, 0)] == 0.0
 

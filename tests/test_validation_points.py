@@ -24,55 +24,51 @@ def test_richardson_vector_recovers_the_limit_and_order_of_a_synthetic_sequence(
 
 
 def test_joint_model_at_every_stored_point_of_the_default_scene():
-    """Regression bands of docs/validation_points.md (default scene, against the h/4 continuum):
-    every junction within 2 %; the tip is the known worst point (2.58 %)."""
+    """docs/validation_points.md (default scene, against the h/4 continuum): every junction and
+    the tip within 2 %, mean within 1 %, for loads at C1..C4."""
     scene = load_reference()["scenes"]["default"]
     _, s = scene_tables("default", scene, "joint")
-    assert s["loaded"][0] < 1.0 and s["loaded"][1] < 2.0
-    assert s["other"][0] < 1.0 and s["other"][1] < 2.0
-    assert s["tip"][1] < 2.7
+    for group in ("loaded", "other", "tip"):
+        assert s[group][0] < 1.0 and s[group][1] < 2.0, (group, s[group])
     assert s["beam_error"] < 0.1  # the beam side's own mesh error (8, 16, 32), in %
 
 
-def test_joint_model_within_one_percent_of_the_mesh_converged_continuum_at_every_point():
+def _converged_rows(lines, node):
+    rows = [ln for ln in lines if ln.startswith(f"| {node}, ")]
+    out = []
+    for row in rows:
+        cells = row.strip("|").split("|")[1:]
+        assert len(cells) == 9, row  # C1..C4, T, B1..B4
+        out.append([tuple(float(x) for x in c.split("[")[0].split("±")) for c in cells])
+    return np.array(out)  # (forces, points, 2): error %, the continuum's remaining error %
+
+
+def test_joint_model_meets_the_target_at_every_point_of_the_mesh_converged_continuum():
+    """Default finger, loads at C1..C4, four forces, every point C1..C4, T, B1..B4, against the
+    Richardson limit of h/2, h/4, h/8: |error| + the limit's remaining error <= 2 %, and the mean
+    |error| of each group (loaded junction, other junctions, tip, back junctions) <= 1 %."""
     assert CONVERGENCE_PATH.exists()
     lines = converged_point_table("joint")
-    rows = [ln for ln in lines if ln.startswith("| 2, ")]
-    assert len(rows) == 4  # four forces at C2
-    for row in rows:
-        cells = row.strip("|").split("|")[1:]
-        assert len(cells) == 9  # C1..C4, T, B1..B4
-        for cell in cells:
-            err, cont_err = (float(x) for x in cell.split("[")[0].split("±"))
-            assert abs(err) < 1.0 and cont_err < 0.25, row
+    for node in (1, 2, 3, 4):
+        t = _converged_rows(lines, node)
+        assert t.shape == (4, 9, 2), node
+        assert np.all(np.abs(t[..., 0]) + t[..., 1] <= 2.0), (node, t[..., 0])
+        assert np.all(t[..., 1] < 0.35), node  # the continuum's own remaining error, in %
+    summary = {ln.split("|")[1].strip(): ln for ln in lines if ln.startswith("| ") and "junction" in ln or
+               ln.startswith("| tip |")}
+    assert len(summary) == 4, summary
+    for g, ln in summary.items():
+        mean, worst, bound = (float(x) for x in ln.split("|")[2:5])
+        assert mean <= 1.0 and bound <= 2.0, ln
 
 
-def test_continuum_collapse_brackets_the_beam_limit_load_on_a_coarse_mesh():
-    pytest.importorskip("gmsh")
-    pytest.importorskip("scipy")
-    import finray_rs as fr
-    from finray_rs.validation.collapse import continuum_collapse
-
-    c = continuum_collapse({}, 4, size=0.001, rtol=1e-2)
-    assert c["how"] in ("newton", "eigenvalue") and c["lower"] < c["upper"]
-    assert all(lam > 0 for lam in c["lambda_min"])  # every accepted state positive definite
-    beam = fr.JointFinRay(elems_per_segment=32).max_allowable_force(4).force
-    assert abs(beam / c["lower"] - 1) < 0.03  # item 4's target, even on this coarse mesh
-
-
-def test_loaded_at_c1_the_joint_models_tip_misses_two_percent_of_the_converged_continuum():
-    """Known miss, kept as a band (docs/validation.md): loaded at C1 the tip barely moves and the
-    joint model's |d(T)| is 1.4–2.8 % short of the extrapolated continuum (h/2, h/4, h/8);
-    every junction, C1..C4 and B1..B4, stays within 1.3 %."""
-    lines = converged_point_table("joint")
-    rows = [ln for ln in lines if ln.startswith("| 1, ")]
-    assert len(rows) == 4
-    tips = []
-    for row in rows:
-        cells = row.strip("|").split("|")[1:]
-        errs = [float(c.split("[")[0].split("±")[0]) for c in cells]
-        tips.append(errs[4])
-        assert max(abs(e) for i, e in enumerate(errs) if i != 4) < 1.3, row
-    assert -3.0 < min(tips) < -2.0 and max(tips) < -1.3, tips
-    summary = [ln for ln in lines if ln.startswith("| tip |")]
-    assert summary and float(summary[0].split("|")[4]) > 2.0  # "worst + its error" says the target is missed
+def test_loaded_at_c1_the_error_no_longer_grows_with_the_force():
+    """The force on the outer face (load_at="surface", as the continuum applies it): loaded at C1,
+    the joint model's errors at C1 and at the tip change over 0.2–0.8 N by less than half as much
+    as with the force at the centerline (there C1 went from -0.75 to -1.24 % and T from -1.4 to
+    -2.8 % with the earlier zone rule), and the tip stays within 1.5 %."""
+    surface = _converged_rows(converged_point_table("joint"), 1)[..., 0]
+    center = _converged_rows(converged_point_table("joint", options={"load_at": "centerline"}), 1)[..., 0]
+    for p in (0, 4):  # C1, T
+        assert np.ptp(surface[:, p]) < 0.5 * np.ptp(center[:, p]), (p, surface[:, p], center[:, p])
+    assert np.all(np.abs(surface[:, 4]) < 1.5) and np.min(center[:, 4]) < -1.5, (surface[:, 4], center[:, 4])

@@ -5,12 +5,16 @@ strips overlap at every junction and merge into a wedge at the tip. :class:`Join
 builds the beam model of a :class:`finray_rs.FinRay` (same geometry, loads, node numbering
 of junctions) with these options:
 
-* ``rigid_zones`` (factor ζ ≥ 0; 0 = the plain model's point joints; default 0.4): near each junction, the part of
-  a member that lies inside the other member's strip is made rigid. On member m meeting
-  member n at an angle γ between their centerlines, the zone length from the junction is
-  ζ · h_n / (2 sin γ) — where m's centerline leaves n's strip. At the tip the two sides use
-  the same rule with the top angle. A rigid zone is one beam element with E·A and E·I times
-  ``rigid_factor`` (1e3), so the model stays a plain co-rotational frame.
+* ``rigid_zones`` (factor ζ ≥ 0; 0 = the plain model's point joints; default 0.38): near each
+  junction, a member is rigid over ζ times the length on which the other member's strip overlaps
+  it (:func:`overlap_length`). On member m (thickness h_m, direction d away from the junction)
+  meeting member n (thickness h_n, direction d₂) at the angle γ between d and d₂, that length
+  is h_n / (2 sin γ) + (h_m / 2) cot γ: where n's footprint on m's inner face ends (for a side
+  member, the footprint of the rib is shifted toward the rib's acute side by (h_m / 2) cot γ),
+  or, for a rib, where its far edge leaves the side's strip (the larger of the two sides'
+  values). At right angles it is h_n / 2 either way. The tip uses the same rule with the top
+  angle. A rigid zone is one beam element with E·A and E·I times ``rigid_factor`` (1e3), so
+  the model stays a plain co-rotational frame.
 * ``timoshenko``: shear-deformable elements (κ = 5/6, G = E/(2(1+ν))).
 * ``modulus``: "plane_stress" (E, the default) or "plane_strain" (E / (1 − ν²), the modulus of a
   strip whose width b ≫ h keeps its cross-section from contracting sideways).
@@ -36,12 +40,15 @@ from .finray import FinRay
 from .model import Model
 from .solution import Solution
 
-__all__ = ["JointFinRay", "MIN_ZONE", "MODELS", "build_finger"]
+__all__ = ["JointFinRay", "DEFAULT_RIGID_ZONES", "MIN_ZONE", "MODELS", "build_finger", "overlap_length"]
 
 #: The beam models a command can use: "joint" (:class:`JointFinRay`, the validated model,
 #: the default of every command) and "paper" (:class:`finray_rs.FinRay`, the paper's plain
 #: model: point joints, Euler–Bernoulli).
 MODELS = ("joint", "paper")
+
+#: The rigid-zone factor ζ of :class:`JointFinRay` (module docstring; fitted, docs/validation.md).
+DEFAULT_RIGID_ZONES = 0.38
 
 #: Rigid zones shorter than this fraction of their segment are dropped (a point joint).
 MIN_ZONE = 1e-6
@@ -51,14 +58,27 @@ def _unit(v):
     return v / np.linalg.norm(v)
 
 
+def overlap_length(h_other: float, h_self: float, sin_g: float, cos_g: float) -> float:
+    """Length [m] along a member (thickness ``h_self``) from a junction over which the other
+    member's strip (thickness ``h_other``) overlaps it: h_other / (2 sin γ) + (h_self / 2) cot γ,
+    γ the angle between the two centerlines' directions away from the junction (``sin_g`` > 0,
+    ``cos_g`` signed). The other member's strip crosses this member's face on the other's side
+    (offset h_self / 2 from the centerline) over h_other / sin γ, centred (h_self / 2) cot γ
+    from the junction toward the acute side: the overlap ends there. For a member that ends at
+    the junction (a rib) the larger of the two sides' values is where its far edge leaves the
+    side's strip. Never negative (0 when the overlap lies wholly behind the junction)."""
+    return max(h_other / (2.0 * sin_g) + 0.5 * h_self * cos_g / sin_g, 0.0)
+
+
 class JointFinRay:
     """A Fin-Ray finger beam model with finite-size joints (see the module docstring).
 
     Args:
         rigid_zones: ζ, the fraction of the geometric overlap length made rigid at the rib
-            junctions (0 = point joints, the plain model). Default 0.4, chosen with
-            ``timoshenko=True`` by the error against the continuum reference
-            (docs/validation.md). A zone shorter than :data:`MIN_ZONE` (1e-6) of its
+            junctions (0 = point joints, the plain model). Default 0.38, the one fitted factor:
+            with ``timoshenko=True`` and ``load_at="surface"``, the ζ of least mean |error| of
+            |d| against the mesh-converged continuum of the default finger (loads at C1..C4,
+            every junction and the tip); every other scene is held out (docs/validation.md). A zone shorter than :data:`MIN_ZONE` (1e-6) of its
             segment is dropped: the joint is a point joint there.
         tip_zone: ζ at the tip (default: ``rigid_zones``).
         load_at: "surface" (default) or "centerline": where :meth:`point_load` puts a force at
@@ -89,7 +109,7 @@ class JointFinRay:
     def __init__(
         self,
         *,
-        rigid_zones: float = 0.4,
+        rigid_zones: float = DEFAULT_RIGID_ZONES,
         tip_zone: float | None = None,
         load_at: str = "surface",
         modulus: str = "plane_stress",
@@ -170,7 +190,7 @@ class JointFinRay:
                         if s2 == s or abs(abs(d @ d2) - 1.0) < 1e-9:
                             continue  # itself, or the collinear continuation of the same side
                         sin_g = abs(d[0] * d2[1] - d[1] * d2[0])
-                        a_len = max(a_len, h[segs[s2][2]] / (2.0 * sin_g))
+                        a_len = max(a_len, overlap_length(h[segs[s2][2]], h[segs[s][2]], sin_g, float(d @ d2)))
                 factor = tip_zone if node == int(f.tip) else rigid_zones
                 zone = factor * a_len
                 # A zone shorter than MIN_ZONE of its segment is a point joint (its effect is

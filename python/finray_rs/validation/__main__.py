@@ -108,7 +108,9 @@ def _report(args) -> int:
 
 
 def _points(args) -> int:
-    from .points import continuum_error_note, converged_point_table, reference_error_bound, scene_tables
+    from ..joints import DEFAULT_RIGID_ZONES
+    from .points import FITTED_ON, continuum_error_note, converged_point_table, load_convergence
+    from .points import reference_error_bound, reference_shift, role, scene_tables
     from .report import load_reference
 
     ref = load_reference(args.reference) if args.reference else load_reference()
@@ -118,12 +120,18 @@ def _points(args) -> int:
           "for each loaded node; a cell is the mean over the forces 0.2–0.8 N and, in brackets, the largest "
           "|error| over them. Beam on 32 elements per segment (its own error estimated from 8, 16, 32). "
           "Reference: the stored continuum (P2, h/4). The back junctions B1..Bk are not in the stored "
-          "reference.\n")
+          f"reference. Models: joint = `JointFinRay` defaults (rigid zones ζ = {DEFAULT_RIGID_ZONES:g} of the overlap "
+          "length h_n/(2 sin γ) + (h_m/2) cot γ, Timoshenko, the force on the contact side's outer face, "
+          "`load_at=\"surface\"`, where the continuum applies it); paper = `FinRay` (point joints, "
+          "Euler–Bernoulli, the force at the centerline). ζ, the one fitted factor, was chosen on "
+          f"{', '.join(FITTED_ON)} against its mesh-converged continuum (\"fitted on\"); every other scene is "
+          "held out.\n")
     print(continuum_error_note() + "\n")
-    for model in args.models:
-        lines = converged_point_table(model)
-        if lines:
-            print("\n".join(lines) + "\n")
+    for conv in load_convergence():
+        for model in args.models:
+            lines = converged_point_table(model, scene=conv["scene"])
+            if lines:
+                print("\n".join(lines) + "\n")
     summary = []
     for model in args.models:
         print(f"## {model} model\n")
@@ -132,18 +140,22 @@ def _points(args) -> int:
             print("\n".join(lines) + "\n")
             summary.append((model, name, s))
     bound = 100 * reference_error_bound()
+    shift = reference_shift()
     print("## Summary\n")
     print(f"Against the stored h/4 continuum. That reference carries its own mesh error: at most {bound:.2f} % "
           "of |d| (|h/4 − limit| plus the limit's remaining error, the largest over the convergence run's "
-          "point-cases; measured on the default finger only, carried here to every scene as a bound). The last "
+          "point-cases; measured on the scenes and loads of the convergence runs only, carried here to every "
+          "scene as a bound). The last "
           "column is the largest |error| over all points plus that bound: the error against the mesh-converged "
-          "continuum is at most this. Targets: mean ≤ 1 %, max ≤ 2 %.\n")
-    print("| model | scene | loaded junction mean / max % | other junctions mean / max % | tip mean / max % | "
+          f"continuum is at most this. The h/4 mesh is stiffer than the limit at every one of those point-cases "
+          f"(|d| by {-100 * shift[1]:.2f}–{-100 * shift[0]:.2f} % smaller), so against the mesh-converged "
+          "continuum an error moves toward −: a + error shrinks, a − error grows. Targets: mean ≤ 1 %, max ≤ 2 %.\n")
+    print("| model | scene | ζ | loaded junction mean / max % | other junctions mean / max % | tip mean / max % | "
           "beam mesh error % | max + reference error % |")
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for model, name, s in summary:
         worst = max(s["loaded"][1], s["tip"][1], s["other"][1] if s["other"][1] == s["other"][1] else 0.0)
-        print(f"| {model} | {name} | {s['loaded'][0]:.2f} / {s['loaded'][1]:.2f} | {s['other'][0]:.2f} / "
+        print(f"| {model} | {name} | {role(name, model)} | {s['loaded'][0]:.2f} / {s['loaded'][1]:.2f} | {s['other'][0]:.2f} / "
               f"{s['other'][1]:.2f} | {s['tip'][0]:.2f} / {s['tip'][1]:.2f} | {s['beam_error']:.3f} | "
               f"{worst + bound + s['beam_error']:.2f} |")
     return 0

@@ -68,9 +68,21 @@ def continuum_convergence(name: str = "default", *, factors=(2, 4, 8), forces=(0
 def merge_convergence(old: dict, new: dict) -> dict:
     """``old`` with the loaded nodes of ``new`` added (both :func:`continuum_convergence`
     results of one scene, sizes and forces); a node in both takes ``new``'s runs. Each run's
-    solve time becomes the sum, and ``time_solve_s_by_nodes`` keeps the parts. Raises
-    ValueError when scene, sizes, forces or points differ."""
-    for key in ("scene", "sizes", "forces", "points"):
+    solve time becomes the sum, and ``time_solve_s_by_nodes`` keeps the parts. A result of
+    another scene goes to ``old["more_scenes"]`` (a list of such results, one per scene).
+    Raises ValueError when sizes, forces, points or meshes differ."""
+    if old.get("scene") != new.get("scene"):
+        # another scene: kept beside the first one, under "more_scenes" (merged with its own runs)
+        out = dict(old)
+        more = [dict(m) for m in old.get("more_scenes", [])]
+        same = [j for j, m in enumerate(more) if m["scene"] == new["scene"]]
+        if same:
+            more[same[0]] = merge_convergence(more[same[0]], new)
+        else:
+            more.append(new)
+        out["more_scenes"] = more
+        return out
+    for key in ("sizes", "forces", "points"):
         if old.get(key) != new.get(key):
             raise ValueError(f"{key} differs: {old.get(key)!r} (stored) against {new.get(key)!r}")
     out = dict(old)

@@ -23,14 +23,26 @@ from ..accuracy import richardson_error
 from ..joints import build_finger
 
 __all__ = ["beam_points", "point_errors", "scene_tables", "CONVERGENCE_PATH", "continuum_error_note",
-           "converged_point_table", "reference_error_bound"]
+           "converged_point_table", "reference_error_bound", "reference_shift", "FITTED_ON", "role",
+           "load_convergence"]
 
 #: The continuum's own mesh convergence (default scene), made by ``validation convergence``.
 CONVERGENCE_PATH = Path(__file__).with_name("continuum_convergence.json")
 
-#: The scenes the joint model's ζ = 0.4 was chosen on (docs/validation.md; the issue: six of
-#: the ten) are not recorded; every scene is shown, none is labelled held out.
+#: The scenes the joint model's rigid-zone factor ζ (joints.DEFAULT_RIGID_ZONES = 0.38) was fitted
+#: on: the default finger against its mesh-converged continuum (loads at C1..C4, every point
+#: C1..C4, T, B1..B4, four forces; ζ ∈ {0.36, 0.37, 0.38, 0.39, 0.40}, least mean |error|),
+#: docs/validation.md. Every other scene is held out. The paper model has no fitted factor.
+FITTED_ON = ("default",)
+
 MESHES = (8, 16, 32)
+
+
+def role(name: str, model: str) -> str:
+    """"fitted on" / "held out" (the joint model's ζ) or "no fit" (the paper model)."""
+    if model != "joint":
+        return "no fit"
+    return "fitted on" if name in FITTED_ON else "held out"
 
 
 def beam_points(params: dict, forces, model: str, elems_per_segment: int, plane: str = "stress") -> dict:
@@ -66,24 +78,35 @@ def point_errors(scene: dict, model: str) -> tuple[dict, float]:
     return errs, worst
 
 
-def continuum_error_note(path: Path = CONVERGENCE_PATH) -> str:
-    """One paragraph on the continuum's own error at every point, from the convergence run."""
+def load_convergence(path: Path = CONVERGENCE_PATH) -> list[dict]:
+    """The convergence runs stored at ``path``, one dict per scene (the first scene, then its
+    ``more_scenes``); [] without the file."""
     if not path.exists():
-        return ("The continuum's own discretization error at every point has not been measured "
-                "(run `python -m finray_rs.validation convergence`).")
+        return []
     with open(path, encoding="utf-8") as fh:
         conv = json.load(fh)
-    rel = [c["relative"] for rows in conv["points_error"].values() for row in rows for c in row
-           if c["relative"] is not None and math.isfinite(c["relative"])]
-    nonconv = sum(1 for rows in conv["points_error"].values() for row in rows for c in row
-                  if c["relative"] is None or not math.isfinite(c["relative"]))
-    labels = conv["points"]
-    sizes = ", ".join(f"h/{round(0.001 / s)}" for s in conv["sizes"])
-    return (f"Continuum's own error, scene {conv['scene']!r} (sizes {sizes}, points {', '.join(labels)}): "
-            f"estimated remaining error of the finest mesh (Richardson with the observed order) median "
-            f"{100 * float(np.median(rel)):.3f} %, max {100 * max(rel):.3f} % of |d| over "
-            f"{len(rel)} point-cases ({nonconv} without an estimate: no contraction). The stored reference is "
-            f"the h/4 mesh; its own error is the h/4 → finest change plus this.")
+    return [conv] + list(conv.get("more_scenes", []))
+
+
+def continuum_error_note(path: Path = CONVERGENCE_PATH) -> str:
+    """One paragraph on the continuum's own error at every point, from the convergence runs."""
+    convs = load_convergence(path)
+    if not convs:
+        return ("The continuum's own discretization error at every point has not been measured "
+                "(run `python -m finray_rs.validation convergence`).")
+    parts = []
+    for conv in convs:
+        cells = [c for rows in conv["points_error"].values() for row in rows for c in row]
+        rel = [c["relative"] for c in cells if c["relative"] is not None and math.isfinite(c["relative"])]
+        nonconv = len(cells) - len(rel)
+        sizes = ", ".join(f"h/{round(0.001 / s)}" for s in conv["sizes"])
+        nodes = ", ".join(f"C{i}" for i in sorted(conv["points_error"], key=int))
+        parts.append(f"scene {conv['scene']!r} loaded at {nodes} (sizes {sizes}, points {', '.join(conv['points'])}): "
+                     f"median {100 * float(np.median(rel)):.3f} %, max {100 * max(rel):.3f} % of |d| over "
+                     f"{len(rel)} point-cases ({nonconv} without an estimate: no contraction)")
+    return ("Continuum's own error, the estimated remaining error of the finest mesh (Richardson with the "
+            "observed order): " + "; ".join(parts) + ". The stored reference is the h/4 mesh; its own error "
+            "is the h/4 → finest change plus this.")
 
 
 def scene_tables(name: str, scene: dict, model: str) -> tuple[list[str], dict]:
@@ -92,7 +115,7 @@ def scene_tables(name: str, scene: dict, model: str) -> tuple[list[str], dict]:
     errs, beam_err = point_errors(scene, model)
     k = int(scene["n_crossbeams"])
     labels = [f"C{j}" for j in range(1, k + 1)] + ["T"]
-    lines = [f"**{name}** ({model}; beam mesh error at most {100 * beam_err:.3f} % of |d|)", "",
+    lines = [f"**{name}** ({model}, ζ {role(name, model)}; beam mesh error at most {100 * beam_err:.3f} % of |d|)", "",
              "| loaded node | " + " | ".join(labels) + " |", "|" + "---|" * (k + 2)]
     loaded: list[float] = []
     other: list[float] = []
@@ -117,39 +140,51 @@ def reference_error_bound(path: Path = CONVERGENCE_PATH) -> float:
     nodes only and carried to the other scenes as a bound (docs/validation.md)."""
     from .convergence import richardson_vector
 
-    if not path.exists():
+    convs = load_convergence(path)
+    if not convs:
         return math.nan
-    with open(path, encoding="utf-8") as fh:
-        conv = json.load(fh)
-    runs, worst = conv["runs"], 0.0
-    for i, cases in runs[-1]["cases"].items():
-        for j in range(len(conv["forces"])):
-            for p in range(len(conv["points"])):
-                vs = [r["cases"][i][j][p] for r in runs[-3:]]
-                ext, _, err = richardson_vector(*vs)
-                dc = float(np.linalg.norm(ext))
-                worst = max(worst, (abs(float(np.linalg.norm(vs[1])) - dc) + err) / dc)
+    worst = 0.0
+    for conv in convs:
+        runs = conv["runs"]
+        for i, cases in runs[-1]["cases"].items():
+            for j in range(len(conv["forces"])):
+                for p in range(len(conv["points"])):
+                    vs = [r["cases"][i][j][p] for r in runs[-3:]]
+                    ext, _, err = richardson_vector(*vs)
+                    dc = float(np.linalg.norm(ext))
+                    worst = max(worst, (abs(float(np.linalg.norm(vs[1])) - dc) + err) / dc)
     return worst
 
 
-def converged_point_table(model: str, path: Path = CONVERGENCE_PATH) -> list[str]:
+def converged_point_table(model: str, path: Path = CONVERGENCE_PATH, scene: str = "default",
+                          options: dict | None = None) -> list[str]:
     """Markdown: ``model`` against the mesh-converged continuum of the convergence run, at every
     point C1..Ck, T, B1..Bk: signed error of |d| (%) against the Richardson-extrapolated
     continuum, ± the continuum's remaining error (its estimate for the finest mesh, %), and the
-    error against the stored h/4 mesh for comparison. Empty without the convergence run."""
+    error against the stored h/4 mesh for comparison. ``scene``: which of the stored scenes
+    (:func:`load_convergence`); ``options``: JointFinRay keywords other than the defaults (model
+    "joint" only). Empty without that scene's run."""
     from .convergence import richardson_vector
 
-    if not path.exists():
+    convs = [c for c in load_convergence(path) if c["scene"] == scene]
+    if not convs:
         return []
-    with open(path, encoding="utf-8") as fh:
-        conv = json.load(fh)
+    conv = convs[0]
     runs, labels, forces = conv["runs"], conv["points"], conv["forces"]
     params = runs[-1]["params"]
     k = int(runs[-1]["n_crossbeams"])
-    finger = build_finger(model, params, elems_per_segment=32)
+    if options:
+        from ..joints import JointFinRay
+
+        if model != "joint":
+            raise ValueError("options are JointFinRay keywords: model must be 'joint'")
+        finger = JointFinRay(**params, **options, elems_per_segment=32)
+    else:
+        finger = build_finger(model, params, elems_per_segment=32)
     pts = [finger.node(j) for j in range(1, k + 1)] + [int(finger.tip)] + [int(finger.back_junctions[j])
                                                                           for j in range(1, k + 1)]
-    lines = [f"**{conv['scene']}, {model} model, against the mesh-converged continuum** (Richardson over "
+    lines = [f"**{conv['scene']}, {model} model (ζ {role(conv['scene'], model)}), against the mesh-converged "
+             f"continuum, loads at {', '.join('C' + i for i in sorted(runs[-1]['cases'], key=int))}** (Richardson over "
              f"h/2, h/4, h/8 with the observed order; cell: error % ± the continuum's remaining error %, "
              f"then [error against the h/4 mesh])", "",
              "| loaded node, force | " + " | ".join(labels) + " |", "|" + "---|" * (len(labels) + 1)]
@@ -181,3 +216,24 @@ def converged_point_table(model: str, path: Path = CONVERGENCE_PATH) -> list[str
         worst = table[np.argmax(table[:, 0])]
         lines.append(f"| {g} | {table[:, 0].mean():.2f} | {worst[0]:.2f} | {worst[0] + worst[1]:.2f} | 1 / 2 |")
     return lines
+
+
+def reference_shift(path: Path = CONVERGENCE_PATH) -> tuple[float, float]:
+    """(smallest, largest) signed (|d(h/4)| − |d∞|) / |d∞| [-] over the convergence run's
+    point-cases (d∞ the Richardson limit): negative = the stored h/4 mesh is stiffer; (nan, nan)
+    without the run."""
+    from .convergence import richardson_vector
+
+    convs = load_convergence(path)
+    if not convs:
+        return math.nan, math.nan
+    shifts = []
+    for conv in convs:
+        runs = conv["runs"]
+        for i in runs[-1]["cases"]:
+            for j in range(len(conv["forces"])):
+                for p in range(len(conv["points"])):
+                    vs = [r["cases"][i][j][p] for r in runs[-3:]]
+                    dc = float(np.linalg.norm(richardson_vector(*vs)[0]))
+                    shifts.append((float(np.linalg.norm(vs[1])) - dc) / dc)
+    return min(shifts), max(shifts)
