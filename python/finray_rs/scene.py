@@ -540,6 +540,8 @@ def _load_array(finger: FinRay, case: LoadCombination) -> np.ndarray:
     _check_nodes(case, finger.n_crossbeams)
     for load in case.loads:
         node = finger.tip if isinstance(load.node, str) else finger.node(load.node)
+        # JointFinRay(load_at="surface") carries a force at Ci on its outer face (load_nodes)
+        node = getattr(finger, "load_nodes", {}).get(load.node, node)
         loads[node] += (load.force[0], load.force[1], load.moment)
     return loads
 

@@ -207,14 +207,16 @@ def converged_point_table(model: str, path: Path = CONVERGENCE_PATH, scene: str 
             lines.append(f"| {i}, {F:g} N | " + " | ".join(cells) + " |")
     lines += ["", f"Summary ({model} model against the extrapolated continuum; \"worst + its error\" is the "
               "largest |error| plus the continuum's remaining error there, the bound the target must meet):", "",
-              "| points | mean abs. error % | max abs. error % | worst + its error % | target (mean / max) |",
-              "|---|---|---|---|---|"]
+              "| points | mean abs. error % | max abs. error % | worst + its error % | target (mean / max) | met |",
+              "|---|---|---|---|---|---|"]
     for g, vals in groups.items():
         if not vals:
             continue
         table = np.array(vals)  # (n, 2): |error|, remaining error [%]
         worst = table[np.argmax(table[:, 0])]
-        lines.append(f"| {g} | {table[:, 0].mean():.2f} | {worst[0]:.2f} | {worst[0] + worst[1]:.2f} | 1 / 2 |")
+        met = table[:, 0].mean() <= 1.0 and worst[0] + worst[1] <= 2.0
+        lines.append(f"| {g} | {table[:, 0].mean():.2f} | {worst[0]:.2f} | {worst[0] + worst[1]:.2f} | 1 / 2 | "
+                     f"{'yes' if met else '**no**'} |")
     return lines
 
 
