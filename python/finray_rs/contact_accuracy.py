@@ -14,14 +14,10 @@ meshes (an object not yet touching) is exact.
 
 Measured (``finray solve examples/press_cylinder.toml``, a 10 mm cylinder pressed 10 mm into
 the default finger at C2 in 4 steps): the paper model (the default of a scene with objects)
-meets the target on 16 elements per segment, every |F|, Fx and Fy. The joint model
-(``--model joint``) meets it on every |F|, but Fy at 7.5 mm wanders by about 1e-3 N between 16,
-32 and 64 elements (no contraction: printed ``± ?`` with ``!``): its Timoshenko elements are
-meshed finer than their thickness, and the skin of a contact element
-(rust/src/contact/skin.rs) is the Euler–Bernoulli Hermite cubic of the end rotations, which
-for a shear-deformable element adds a bulge and a slope error of the order of the shear strain
-that does not shrink with the element. The Euler–Bernoulli joint model (``timoshenko=False``)
-converges at h² there.
+meets the target on 16 elements per segment, every |F|, Fx and Fy. Contact on the joint model
+(``--model joint``) is not converged yet (docs/accuracy.md: Fy of its Timoshenko elements does
+not converge, because the contact skin is the Euler–Bernoulli cubic of the end rotations, and
+the contact path's step control can collapse; both in rust/src/contact/).
 """
 
 from __future__ import annotations

@@ -237,7 +237,7 @@ def main(argv=None) -> int:
         help="beam modulus E or E/(1-nu^2); auto: the scene's continuum plane (default plane_stress)",
     )
     r.add_argument("--timoshenko", action="store_true", help="JointFinRay with shear-deformable elements")
-    r.add_argument("--joints", action="store_true", help="JointFinRay with its defaults (rigid zones 0.4, Timoshenko)")
+    r.add_argument("--joints", action="store_true", help="JointFinRay with its defaults (rigid zones 0.38, load on the surface, Timoshenko)")
     r.add_argument("--summary-only", action="store_true", help="print only the per-scene summary")
     sub.add_parser("verify", help="verification numbers of the continuum solver (needs gmsh, a few minutes)")
     pt = sub.add_parser("points", help="beam vs continuum at every stored point (Markdown)")
