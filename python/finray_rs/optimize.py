@@ -70,7 +70,11 @@ def evaluate_tradeoff(design: dict, node: int = 2, force: float = 0.4, elems_per
         out.update(compliance=math.inf, reason=str(exc).splitlines()[0])
     best: tuple = (math.inf, None, None)
     for i in range(1, finger.n_crossbeams + 1):
-        a = finger.max_allowable_force(i)
+        try:
+            a = finger.max_allowable_force(i)
+        except ConvergenceError as exc:  # the path could not be traced: no allowable force known
+            out.update(valid=False, reason=f"maximum allowable force at node {i}: {str(exc).splitlines()[0]}")
+            return out
         if a.found and a.force < best[0]:
             best = (float(a.force), i, a.kind)
     out["allowable"], out["allowable_node"], out["kind"] = best
