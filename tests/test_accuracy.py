@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 import pytest
 
@@ -124,7 +125,7 @@ def test_the_main_job_prints_no_number_above_its_target(capsys):
 
 def test_joint_model_is_first_class():
     j = fr.JointFinRay(elems_per_segment=8)
-    assert repr(j).startswith("JointFinRay(") and "rigid_zones=0.4" in repr(j)
+    assert repr(j).startswith("JointFinRay(") and "rigid_zones=0.38" in repr(j)
     a = j.max_allowable_force(4)
     assert a.kind == "limit" and 1.5 < a.force < 1.8
     sols = j.solve_many([(2, 0.8), (4, 0.4)])
@@ -238,6 +239,34 @@ def test_solve_with_objects_prints_every_contact_force_within_its_target(tmp_pat
     sc = load_scene(str(scene))
     ref = _solve_contact(build_finger("paper", sc.fingers[0].params, elems_per_segment=32), sc)["force_N"][-1][0]
     assert abs(mag - math.hypot(*ref)) <= 5e-3 * mag
+
+
+_PRESS = Path(__file__).resolve().parents[1] / "examples" / "press_cylinder.toml"
+
+
+def _press_rows(out: str) -> list:
+    return [ln for ln in out.splitlines() if ln.strip().startswith("travel")]
+
+
+def test_the_press_example_prints_every_contact_force_within_its_target(capsys):
+    """`finray solve examples/press_cylinder.toml` (paper model, the default with objects; 4
+    steps to 10 mm): every printed |F|, Fx, Fy has an estimated error within 0.5 % of |F|, and
+    each |F| is within that of a 64-element-per-segment solve (an independent, finer mesh)."""
+    from finray_rs.cli import main
+    from finray_rs.scene import _solve_contact, load_scene
+
+    assert main(["solve", str(_PRESS)]) == 0
+    rows = _press_rows(capsys.readouterr().out)
+    assert len(rows) == 5
+    sc = load_scene(str(_PRESS))
+    ref = _solve_contact(build_finger("paper", sc.fingers[0].params, elems_per_segment=64), sc)["force_N"]
+    for row, forces in zip(rows, ref):
+        nums = list(_numbers(row))
+        assert len(nums) == 3, row
+        mag = nums[0][1]
+        for line, v, e, flagged in nums:
+            assert not flagged and e <= 5e-3 * mag + 5e-5, line
+        assert abs(mag - math.hypot(*forces[0])) <= 5e-3 * mag + 5e-5, (row, forces[0])
 
 
 def test_the_tradeoff_figure_draws_the_front_at_its_reevaluated_values_with_errors():

@@ -5,15 +5,27 @@ strips overlap at every junction and merge into a wedge at the tip. :class:`Join
 builds the beam model of a :class:`finray_rs.FinRay` (same geometry, loads, node numbering
 of junctions) with these options:
 
-* ``rigid_zones`` (factor ζ ≥ 0; 0 = the plain model's point joints; default 0.4): near each junction, the part of
-  a member that lies inside the other member's strip is made rigid. On member m meeting
-  member n at an angle γ between their centerlines, the zone length from the junction is
-  ζ · h_n / (2 sin γ) — where m's centerline leaves n's strip. At the tip the two sides use
-  the same rule with the top angle. A rigid zone is one beam element with E·A and E·I times
-  ``rigid_factor`` (1e3), so the model stays a plain co-rotational frame.
+* ``rigid_zones`` (factor ζ ≥ 0; 0 = the plain model's point joints; default 0.38): near each
+  junction, a member is rigid over ζ times the length on which the other member's strip overlaps
+  it (:func:`overlap_length`). On member m (thickness h_m, direction d away from the junction)
+  meeting member n (thickness h_n, direction d₂) at the angle γ between d and d₂, that length
+  is h_n / (2 sin γ) + (h_m / 2) cot γ: where n's footprint on m's inner face ends (for a side
+  member, the footprint of the rib is shifted toward the rib's acute side by (h_m / 2) cot γ),
+  or, for a rib, where its far edge leaves the side's strip (the larger of the two sides'
+  values). At right angles it is h_n / 2 either way. The tip uses the same rule with the top
+  angle. A rigid zone is one beam element with E·A and E·I times ``rigid_factor`` (1e3), so
+  the model stays a plain co-rotational frame.
 * ``timoshenko``: shear-deformable elements (κ = 5/6, G = E/(2(1+ν))).
 * ``modulus``: "plane_stress" (E, the default) or "plane_strain" (E / (1 − ν²), the modulus of a
   strip whose width b ≫ h keeps its cross-section from contracting sideways).
+* ``load_at``: where a force "at Ci" acts. "surface" (the default): on the contact side's outer
+  face, h/2 from the centerline — where a contact force acts, and where the continuum reference
+  applies it. The face point is a node joined to Ci by a rigid arm (one element of length h/2
+  normal to the contact side, E·A, E·I and κGA times ``rigid_factor``; it lies inside the contact
+  strip and is not part of its skin). So when the junction turns by θ the dead force F has the
+  moment F·(h/2)·sin θ about the centerline, which a centerline load lacks (0.23 rad at C1 under
+  0.8 N on the default finger: the C1 load's error then no longer grows with the force).
+  "centerline": at the junction node itself (the paper's point load).
 
 SI units; angles in radians. Needs only the compiled core.
 """
@@ -28,12 +40,15 @@ from .finray import FinRay
 from .model import Model
 from .solution import Solution
 
-__all__ = ["JointFinRay", "MIN_ZONE", "MODELS", "build_finger"]
+__all__ = ["JointFinRay", "DEFAULT_RIGID_ZONES", "MIN_ZONE", "MODELS", "build_finger", "overlap_length"]
 
 #: The beam models a command can use: "joint" (:class:`JointFinRay`, the validated model,
 #: the default of every command) and "paper" (:class:`finray_rs.FinRay`, the paper's plain
 #: model: point joints, Euler–Bernoulli).
 MODELS = ("joint", "paper")
+
+#: The rigid-zone factor ζ of :class:`JointFinRay` (module docstring; fitted, docs/validation.md).
+DEFAULT_RIGID_ZONES = 0.38
 
 #: Rigid zones shorter than this fraction of their segment are dropped (a point joint).
 MIN_ZONE = 1e-6
@@ -43,16 +58,31 @@ def _unit(v):
     return v / np.linalg.norm(v)
 
 
+def overlap_length(h_other: float, h_self: float, sin_g: float, cos_g: float) -> float:
+    """Length [m] along a member (thickness ``h_self``) from a junction over which the other
+    member's strip (thickness ``h_other``) overlaps it: h_other / (2 sin γ) + (h_self / 2) cot γ,
+    γ the angle between the two centerlines' directions away from the junction (``sin_g`` > 0,
+    ``cos_g`` signed). The other member's strip crosses this member's face on the other's side
+    (offset h_self / 2 from the centerline) over h_other / sin γ, centred (h_self / 2) cot γ
+    from the junction toward the acute side: the overlap ends there. For a member that ends at
+    the junction (a rib) the larger of the two sides' values is where its far edge leaves the
+    side's strip. Never negative (0 when the overlap lies wholly behind the junction)."""
+    return max(h_other / (2.0 * sin_g) + 0.5 * h_self * cos_g / sin_g, 0.0)
+
+
 class JointFinRay:
     """A Fin-Ray finger beam model with finite-size joints (see the module docstring).
 
     Args:
         rigid_zones: ζ, the fraction of the geometric overlap length made rigid at the rib
-            junctions (0 = point joints, the plain model). Default 0.4, chosen with
-            ``timoshenko=True`` by the error against the continuum reference
-            (docs/validation.md). A zone shorter than :data:`MIN_ZONE` (1e-6) of its
+            junctions (0 = point joints, the plain model). Default 0.38, the one fitted factor:
+            with ``timoshenko=True`` and ``load_at="surface"``, the ζ of least mean |error| of
+            |d| against the mesh-converged continuum of the default finger (loads at C1..C4,
+            every junction and the tip); every other scene is held out (docs/validation.md). A zone shorter than :data:`MIN_ZONE` (1e-6) of its
             segment is dropped: the joint is a point joint there.
         tip_zone: ζ at the tip (default: ``rigid_zones``).
+        load_at: "surface" (default) or "centerline": where :meth:`point_load` puts a force at
+            Ci, i = 1..k (module docstring); C0 and the tip T are always loaded at their node.
         modulus: "plane_stress" or "plane_strain"; nu: Poisson's ratio (plane strain, shear
             modulus G = E/(2(1+ν))).
         timoshenko: shear-deformable elements with κGA, κ = ``shear_factor`` (5/6, a
@@ -71,14 +101,17 @@ class JointFinRay:
 
     Attributes: ``model`` (the :class:`Model`), ``nodes`` (n, 2), ``elements`` (m, 2),
     ``contact_junctions`` / ``back_junctions`` (k + 2,) node indices, ``finger`` (the FinRay
-    that fixed the geometry), ``zones`` (dict (segment, end) -> zone length [m]).
+    that fixed the geometry), ``zones`` (dict (segment, end) -> zone length [m]),
+    ``load_nodes`` (dict i -> node index where a force at Ci acts; the surface nodes are the
+    last k nodes, their arms the last k elements, with ``load_at="surface"``).
     """
 
     def __init__(
         self,
         *,
-        rigid_zones: float = 0.4,
+        rigid_zones: float = DEFAULT_RIGID_ZONES,
         tip_zone: float | None = None,
+        load_at: str = "surface",
         modulus: str = "plane_stress",
         nu: float = 0.3,
         timoshenko: bool = True,
@@ -93,6 +126,8 @@ class JointFinRay:
                 raise ModelError(f"{key} is given twice")
         rigid_zones = number("rigid_zones", rigid_zones, nonnegative=True, error=ModelError)
         tip_zone = rigid_zones if tip_zone is None else number("tip_zone", tip_zone, nonnegative=True, error=ModelError)
+        if not isinstance(load_at, str) or load_at not in ("surface", "centerline"):
+            raise ModelError(f'load_at must be "surface" or "centerline", got {load_at!r}')
         if not isinstance(modulus, str) or modulus not in ("plane_stress", "plane_strain"):
             raise ModelError(f'modulus must be "plane_stress" or "plane_strain", got {modulus!r}')
         nu = number("nu", nu, error=ModelError)
@@ -155,7 +190,7 @@ class JointFinRay:
                         if s2 == s or abs(abs(d @ d2) - 1.0) < 1e-9:
                             continue  # itself, or the collinear continuation of the same side
                         sin_g = abs(d[0] * d2[1] - d[1] * d2[0])
-                        a_len = max(a_len, h[segs[s2][2]] / (2.0 * sin_g))
+                        a_len = max(a_len, overlap_length(h[segs[s2][2]], h[segs[s][2]], sin_g, float(d @ d2)))
                 factor = tip_zone if node == int(f.tip) else rigid_zones
                 zone = factor * a_len
                 # A zone shorter than MIN_ZONE of its segment is a point joint (its effect is
@@ -190,13 +225,33 @@ class JointFinRay:
                 eI.append(I[e])
                 eGA.append(shear_factor * G[e] * A[e] * c)
                 releases.append((bool(rel_src[e, 0]) and j == 0, bool(rel_src[e, 1]) and j == n_el - 1))
+        # the load points on the contact side's outer face (load_at="surface"), after every
+        # segment's nodes and elements so that those keep their indices
+        load_nodes = {i: int(cj[i]) for i in range(k + 2)}
+        if load_at == "surface":
+            for i in range(1, k + 1):
+                c = int(cj[i])
+                d = _unit(X[cj[i + 1]] - X[cj[i - 1]])  # the contact side's direction at Ci
+                n_out = np.array([-d[1], d[0]])
+                if n_out @ (X[bj[i]] - X[c]) > 0:
+                    n_out = -n_out  # the outer face is the one away from the back side
+                e = i - 1  # the contact segment C(i-1)-Ci: the contact side's section at Ci
+                nodes.append(X[c] + 0.5 * h[e] * n_out)
+                load_nodes[i] = len(nodes) - 1
+                elements.append((c, load_nodes[i]))
+                eE.append(E[e] * rigid_factor)
+                eA.append(A[e])
+                eI.append(I[e])
+                eGA.append(shear_factor * G[e] * A[e] * rigid_factor)
+                releases.append((False, False))
+        self.load_nodes = load_nodes
         self.nodes = np.array(nodes)
         self.elements = np.array(elements, dtype=np.int64)
         self.height, self.width, self.top_angle = f.height, f.width, f.top_angle
         self.inclination, self.connection, self.tip = f.inclination, f.connection, f.tip
         self.elems_per_segment = int(elems_per_segment)
         self.segment_elems = None if segment_elems is None else tuple(counts)
-        self.options = {"rigid_zones": rigid_zones, "tip_zone": tip_zone, "modulus": modulus, "nu": nu,
+        self.options = {"rigid_zones": rigid_zones, "tip_zone": tip_zone, "load_at": load_at, "modulus": modulus, "nu": nu,
                         "timoshenko": timoshenko, "shear_factor": shear_factor, "rigid_factor": rigid_factor}
         self.contact_junctions = np.asarray(cj)
         self.back_junctions = np.asarray(bj)
@@ -218,11 +273,13 @@ class JointFinRay:
         return self.finger.node(i)
 
     def point_load(self, i: int, force) -> np.ndarray:
-        """(n, 3) loads: the dead force at Ci: a magnitude F [N] = (F, 0), or (fx, fy) [N]."""
+        """(n, 3) loads: the dead force at Ci: a magnitude F [N] = (F, 0), or (fx, fy) [N], on
+        the node ``load_nodes[i]`` (the outer face's point with ``load_at="surface"``)."""
         from .finray import force_vector
 
         loads = np.zeros((len(self.nodes), 3))
-        loads[self.node(i), :2] = force_vector(force)
+        node = self.node(i)  # checks i
+        loads[self.load_nodes.get(int(i), node), :2] = force_vector(force)
         return loads
 
     def solve(self, node: int, force, **options) -> Solution:
@@ -258,7 +315,7 @@ class JointFinRay:
         return (
             f"JointFinRay(height={self.height}, width={self.width:.6g}, n_crossbeams={self.n_crossbeams}, "
             f"inclination={np.degrees(self.inclination):.3g} deg, connection={self.connection!r}, "
-            f"rigid_zones={o['rigid_zones']:g}, timoshenko={o['timoshenko']}, modulus={o['modulus']!r}, {mesh})"
+            f"rigid_zones={o['rigid_zones']:g}, load_at={o['load_at']!r}, timoshenko={o['timoshenko']}, modulus={o['modulus']!r}, {mesh})"
         )
 
 

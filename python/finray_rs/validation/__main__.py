@@ -108,7 +108,9 @@ def _report(args) -> int:
 
 
 def _points(args) -> int:
-    from .points import continuum_error_note, converged_point_table, reference_error_bound, scene_tables
+    from ..joints import DEFAULT_RIGID_ZONES
+    from .points import FITTED_ON, continuum_error_note, converged_point_table, load_convergence
+    from .points import reference_error_bound, reference_shift, role, scene_tables
     from .report import load_reference
 
     ref = load_reference(args.reference) if args.reference else load_reference()
@@ -118,12 +120,18 @@ def _points(args) -> int:
           "for each loaded node; a cell is the mean over the forces 0.2–0.8 N and, in brackets, the largest "
           "|error| over them. Beam on 32 elements per segment (its own error estimated from 8, 16, 32). "
           "Reference: the stored continuum (P2, h/4). The back junctions B1..Bk are not in the stored "
-          "reference.\n")
+          f"reference. Models: joint = `JointFinRay` defaults (rigid zones ζ = {DEFAULT_RIGID_ZONES:g} of the overlap "
+          "length h_n/(2 sin γ) + (h_m/2) cot γ, Timoshenko, the force on the contact side's outer face, "
+          "`load_at=\"surface\"`, where the continuum applies it); paper = `FinRay` (point joints, "
+          "Euler–Bernoulli, the force at the centerline). ζ, the one fitted factor, was chosen on "
+          f"{', '.join(FITTED_ON)} against its mesh-converged continuum (\"fitted on\"); every other scene is "
+          "held out.\n")
     print(continuum_error_note() + "\n")
-    for model in args.models:
-        lines = converged_point_table(model)
-        if lines:
-            print("\n".join(lines) + "\n")
+    for conv in load_convergence():
+        for model in args.models:
+            lines = converged_point_table(model, scene=conv["scene"])
+            if lines:
+                print("\n".join(lines) + "\n")
     summary = []
     for model in args.models:
         print(f"## {model} model\n")
@@ -132,18 +140,22 @@ def _points(args) -> int:
             print("\n".join(lines) + "\n")
             summary.append((model, name, s))
     bound = 100 * reference_error_bound()
+    shift = reference_shift()
     print("## Summary\n")
     print(f"Against the stored h/4 continuum. That reference carries its own mesh error: at most {bound:.2f} % "
           "of |d| (|h/4 − limit| plus the limit's remaining error, the largest over the convergence run's "
-          "point-cases; measured on the default finger only, carried here to every scene as a bound). The last "
+          "point-cases; measured on the scenes and loads of the convergence runs only, carried here to every "
+          "scene as a bound). The last "
           "column is the largest |error| over all points plus that bound: the error against the mesh-converged "
-          "continuum is at most this. Targets: mean ≤ 1 %, max ≤ 2 %.\n")
-    print("| model | scene | loaded junction mean / max % | other junctions mean / max % | tip mean / max % | "
+          f"continuum is at most this. The h/4 mesh is stiffer than the limit at every one of those point-cases "
+          f"(|d| by {-100 * shift[1]:.2f}–{-100 * shift[0]:.2f} % smaller), so against the mesh-converged "
+          "continuum an error moves toward −: a + error shrinks, a − error grows. Targets: mean ≤ 1 %, max ≤ 2 %.\n")
+    print("| model | scene | ζ | loaded junction mean / max % | other junctions mean / max % | tip mean / max % | "
           "beam mesh error % | max + reference error % |")
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|")
     for model, name, s in summary:
         worst = max(s["loaded"][1], s["tip"][1], s["other"][1] if s["other"][1] == s["other"][1] else 0.0)
-        print(f"| {model} | {name} | {s['loaded'][0]:.2f} / {s['loaded'][1]:.2f} | {s['other'][0]:.2f} / "
+        print(f"| {model} | {name} | {role(name, model)} | {s['loaded'][0]:.2f} / {s['loaded'][1]:.2f} | {s['other'][0]:.2f} / "
               f"{s['other'][1]:.2f} | {s['tip'][0]:.2f} / {s['tip'][1]:.2f} | {s['beam_error']:.3f} | "
               f"{worst + bound + s['beam_error']:.2f} |")
     return 0
@@ -178,9 +190,17 @@ def _collapse(args) -> int:
 def _convergence(args) -> int:
     import math
 
-    from .convergence import continuum_convergence
+    from .convergence import continuum_convergence, merge_convergence
 
     res = continuum_convergence(args.scene, factors=tuple(args.factors), nodes=args.nodes)
+    if args.merge and Path(args.out).exists():
+        with open(args.out, encoding="utf-8") as fh:
+            old = json.load(fh)
+        try:
+            res = merge_convergence(old, res)
+        except ValueError as exc:
+            print(f"--merge: {exc}", file=sys.stderr)
+            return 2
 
     def clean(o):
         if isinstance(o, float) and not math.isfinite(o):
@@ -217,7 +237,7 @@ def main(argv=None) -> int:
         help="beam modulus E or E/(1-nu^2); auto: the scene's continuum plane (default plane_stress)",
     )
     r.add_argument("--timoshenko", action="store_true", help="JointFinRay with shear-deformable elements")
-    r.add_argument("--joints", action="store_true", help="JointFinRay with its defaults (rigid zones 0.4, Timoshenko)")
+    r.add_argument("--joints", action="store_true", help="JointFinRay with its defaults (rigid zones 0.38, load on the surface, Timoshenko)")
     r.add_argument("--summary-only", action="store_true", help="print only the per-scene summary")
     sub.add_parser("verify", help="verification numbers of the continuum solver (needs gmsh, a few minutes)")
     pt = sub.add_parser("points", help="beam vs continuum at every stored point (Markdown)")
@@ -228,6 +248,8 @@ def main(argv=None) -> int:
     cv.add_argument("--factors", type=int, nargs=3, default=[2, 4, 8], help="sizes h / factor (default 2 4 8)")
     cv.add_argument("--nodes", type=int, nargs="*", default=None, help="loaded nodes (default 1..k)")
     cv.add_argument("--out", default=str(Path(__file__).with_name("continuum_convergence.json")))
+    cv.add_argument("--merge", action="store_true", help="add the loaded nodes to an existing output JSON of the "
+                    "same scene, sizes and forces (the others are kept)")
     sub.add_parser("collapse", help="collapse loads, continuum vs beam models (needs gmsh; about 30 min)")
     hg = sub.add_parser("hinge", help="pinned rib ends vs a continuum with necks (needs gmsh; several minutes)")
     hg.add_argument("--necks", type=float, nargs="*", default=None, help="neck thicknesses [m] (default 0.5, 0.35, "

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-__all__ = ["continuum_convergence", "richardson_vector"]
+__all__ = ["continuum_convergence", "merge_convergence", "richardson_vector"]
 
 
 def richardson_vector(d1, d2, d3) -> tuple[np.ndarray, float, float]:
@@ -63,3 +63,41 @@ def continuum_convergence(name: str = "default", *, factors=(2, 4, 8), forces=(0
             table[i].append(row)
     return {"scene": name, "sizes": [h / f for f in factors], "points": labels, "forces": list(forces),
             "runs": runs, "points_error": table}
+
+
+def merge_convergence(old: dict, new: dict) -> dict:
+    """``old`` with the loaded nodes of ``new`` added (both :func:`continuum_convergence`
+    results of one scene, sizes and forces); a node in both takes ``new``'s runs. Each run's
+    solve time becomes the sum, and ``time_solve_s_by_nodes`` keeps the parts. A result of
+    another scene goes to ``old["more_scenes"]`` (a list of such results, one per scene).
+    Raises ValueError when sizes, forces, points or meshes differ."""
+    if old.get("scene") != new.get("scene"):
+        # another scene: kept beside the first one, under "more_scenes" (merged with its own runs)
+        out = dict(old)
+        more = [dict(m) for m in old.get("more_scenes", [])]
+        same = [j for j, m in enumerate(more) if m["scene"] == new["scene"]]
+        if same:
+            more[same[0]] = merge_convergence(more[same[0]], new)
+        else:
+            more.append(new)
+        out["more_scenes"] = more
+        return out
+    for key in ("sizes", "forces", "points"):
+        if old.get(key) != new.get(key):
+            raise ValueError(f"{key} differs: {old.get(key)!r} (stored) against {new.get(key)!r}")
+    out = dict(old)
+    runs = []
+    for r_old, r_new in zip(old["runs"], new["runs"]):
+        if r_old["mesh"]["n_dofs"] != r_new["mesh"]["n_dofs"]:
+            raise ValueError(f"mesh differs: {r_old['mesh']['n_dofs']} against {r_new['mesh']['n_dofs']} dofs")
+        r = dict(r_old)
+        r["cases"] = {**r_old["cases"], **r_new["cases"]}
+        parts = dict(r_old.get("time_solve_s_by_nodes", {",".join(r_old["cases"]): r_old["time_solve_s"]}))
+        parts[",".join(r_new["cases"])] = r_new["time_solve_s"]
+        r["time_solve_s_by_nodes"] = parts
+        r["time_solve_s"] = round(sum(parts.values()), 2)
+        r["newton_iterations"] = r_old["newton_iterations"] + r_new["newton_iterations"]
+        runs.append(r)
+    out["runs"] = runs
+    out["points_error"] = {**old["points_error"], **new["points_error"]}
+    return out
