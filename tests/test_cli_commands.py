@@ -106,7 +106,7 @@ def test_optimize_quick_runs_without_a_bound(tmp_path, capsys):
 
 
 def test_the_main_job_without_a_subcommand_equals_run(tmp_path):
-    small = ["-k", "2", "--elems", "1", "--forces", "0.2", "--no-plot"]
+    small = ["-k", "2", "--elems", "2", "--forces", "0.2", "--no-plot"]
     a, b = _run(*small), _run("run", *small)
     assert a.returncode == b.returncode == 0
     def strip(text):  # wall times differ between the runs
@@ -161,7 +161,7 @@ def test_without_matplotlib_every_figure_path_says_how_to_get_it(argv, no_matplo
 
 
 def test_without_matplotlib_no_plot_still_works(no_matplotlib, tmp_path, capsys):
-    assert main(["-k", "2", "--elems", "1", "--forces", "0.2", "--no-plot"]) == 0
+    assert main(["-k", "2", "--elems", "2", "--forces", "0.2", "--no-plot"]) == 0
     assert "displacement magnitude" in capsys.readouterr().out
 
 
