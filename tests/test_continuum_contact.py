@@ -73,3 +73,96 @@ def test_the_beam_press_against_the_stored_continuum_reference():
         assert r["continuum_error"] < 0.01 * r["continuum"], r
         (a, b), (c, d) = r["region_continuum"], r["region_beam"]
         assert abs(a - c) < 2e-3 and abs(b - d) < 2e-3, r
+
+
+# ---------------------------------------------------------------- Coulomb friction (continuum)
+
+
+def _frictional_path(contact, centres, U=None):
+    """States of :class:`RigidCircleFriction` along the circle's ``centres``: per step
+    (U, f (c, 2), states, d), starting undeformed at ``centres[0]``."""
+    c = len(contact.nodes)
+    U = np.zeros(contact.solver.mesh.n_dofs) if U is None else U
+    f, st, d = np.zeros((c, 2)), np.zeros(c, dtype=np.int8), np.zeros(c)
+    out = []
+    for prev, centre in zip(centres[:-1], centres[1:]):
+        n0 = contact.gaps(U, prev)[1]
+        U, f, st, d, _ = contact.solve_step(U, f, st, d, centre, n0)
+        out.append((U, f, st, d))
+    return out
+
+
+def test_a_block_pressed_then_pushed_on_a_flat_circle_sticks_then_slides_at_exactly_mu():
+    """A block (10 × 5 mm, ν = 0, top face clamped) on a rigid circle of radius 10 km (flat to
+    1e-9 m over the block), pressed by δ = 1 % of its height, then pushed sideways.
+
+    Closed forms: pressed, the block is in uniaxial SVK compression (ν = 0: no lateral strain),
+    N = W b λ E (1 − λ²)/2 with λ = 1 − δ/H, and no tangential traction anywhere; pushed, the slip
+    zone spreads in from the edges and the whole face slides when the push reaches μ N, every
+    slipping node at |t| = μ p exactly; sliding, the state no longer changes."""
+    from finray_rs.validation.contact import RigidCircleFriction
+
+    W, Hb, Eb, b, mu, r_big, delta = 0.01, 0.005, 1e6, 1.0, 0.3, 1e4, 5e-5
+    mesh = strip_mesh(W, Hb, 10, 5)
+    P = mesh.points
+    top = np.abs(P[:, 1] - Hb / 2) < 1e-12
+    bottom = np.flatnonzero(np.abs(P[:, 1] + Hb / 2) < 1e-12)
+    solver = ContinuumSolver(mesh, E=Eb, nu=0.0, b=b, fixed=np.repeat(top, 2))
+    contact = RigidCircleFriction(solver, bottom, r_big, mu)
+    c0 = np.array([W / 2, -Hb / 2 - r_big])
+    centres = [c0, c0 + [0, delta / 2], c0 + [0, delta]] + [c0 + [2e-6 * k, delta] for k in range(1, 31)]
+    path = _frictional_path(contact, centres)
+    lam = 1 - delta / Hb
+    n_exact = W * b * lam * Eb * (1 - lam**2) / 2
+
+    U, f, st, _ = path[1]  # pressed
+    assert f[:, 1].sum() == pytest.approx(n_exact, rel=5e-5)  # measured −8e-6 (the circle's sag)
+    g, n, _ = contact.gaps(U, centres[2])
+    p, t = np.einsum("ij,ij->i", f, n), np.einsum("ij,ij->i", f, contact.tangential(n))
+    # no shear but that of the circle's sag (2.5e-5 of δ): measured |t| ≤ 9.5e-6 p
+    assert np.all(st == contact.STICK) and np.all(np.abs(t) <= 2e-5 * p)
+    n_stick, slid = [], 0
+    for k, (U, f, st, d) in enumerate(path[2:], start=2):
+        g, n, _ = contact.gaps(U, centres[k + 1])
+        p, t = np.einsum("ij,ij->i", f, n), np.einsum("ij,ij->i", f, contact.tangential(n))
+        on, stick, slip = st != contact.OPEN, st == contact.STICK, st == contact.SLIP
+        assert np.all(p[on] >= 0) and np.all(np.abs(g[on]) <= contact.tol_gap)
+        assert np.all(np.abs(t[stick]) <= mu * p[stick] * (1 + 1e-9))
+        np.testing.assert_allclose(np.abs(t[slip]), mu * p[slip], rtol=1e-12)
+        # the friction opposes the slip: the face slides along +x, behind the circle
+        assert np.all(t[slip] * d[slip] > 0) and np.all(f[slip, 0] > 0)
+        n_stick.append(stick.sum())
+        if stick.any():
+            assert abs(t.sum()) < mu * p.sum()
+        else:
+            slid += 1
+            assert abs(t.sum()) / p.sum() == pytest.approx(mu, rel=1e-12)
+            # the closed-form limit: μ N (N drifts by −0.3 % under the shear)
+            assert f[:, 0].sum() == pytest.approx(mu * n_exact, rel=5e-3)
+            if slid > 1:  # sliding: nothing moves (but the slip)
+                assert np.abs(U - path[k - 1][0]).max() <= 1e-6 * np.abs(U).max()
+    assert n_stick[0] == len(bottom) and np.all(np.diff(n_stick) <= 0) and slid >= 4
+
+
+def test_vanishing_friction_is_the_frictionless_contact():
+    """The strip pressed by the cylinder: μ = 0 gives the frictionless solve's path to round-off,
+    μ = 1e-3 differs from it by O(μ) (measured ≈ 1.05 μ on the force)."""
+    from finray_rs.validation.contact import RigidCircleFriction
+
+    mesh = strip_mesh(L, H, 40, 2)
+    P = mesh.points
+    clamp = P[:, 0] <= 1e-12
+    solver = ContinuumSolver(mesh, E=E, nu=0.3, b=1.0, fixed=np.repeat(clamp, 2))
+    top = np.flatnonzero((np.abs(P[:, 1] - H / 2) <= 1e-12) & ~clamp)
+    centres = [np.array([X_C, H / 2 + R - t]) for t in np.linspace(0.0, 0.10, 4)]
+    frictionless = RigidCircleContact(solver, top, R)
+    U, lam = np.zeros(mesh.n_dofs), np.zeros(len(top))
+    ref = []
+    for centre in centres[1:]:
+        U, lam, _ = frictionless.solve(U, lam, centre)
+        ref.append((lam[:, None] * frictionless.gaps(U, centre)[1]).sum(axis=0))
+    for mu, lo, hi in ((0.0, 0.0, 1e-10), (1e-3, 0.5e-3, 1.5e-3)):
+        path = _frictional_path(RigidCircleFriction(solver, top, R, mu), centres)
+        for (_, f, _, _), f0 in zip(path, ref):
+            rel = np.linalg.norm(f.sum(axis=0) - f0) / np.linalg.norm(f0)
+            assert lo <= rel <= hi, (mu, rel)
