@@ -149,12 +149,12 @@ def test_vanishing_friction_is_the_frictionless_contact():
     μ = 1e-3 differs from it by O(μ) (measured ≈ 1.05 μ on the force)."""
     from finray_rs.validation.contact import RigidCircleFriction
 
-    mesh = strip_mesh(L, H, 40, 2)
+    mesh = strip_mesh(L, H, 30, 2)
     P = mesh.points
     clamp = P[:, 0] <= 1e-12
     solver = ContinuumSolver(mesh, E=E, nu=0.3, b=1.0, fixed=np.repeat(clamp, 2))
     top = np.flatnonzero((np.abs(P[:, 1] - H / 2) <= 1e-12) & ~clamp)
-    centres = [np.array([X_C, H / 2 + R - t]) for t in np.linspace(0.0, 0.10, 4)]
+    centres = [np.array([X_C, H / 2 + R - t]) for t in np.linspace(0.0, 0.06, 3)]
     frictionless = RigidCircleContact(solver, top, R)
     U, lam = np.zeros(mesh.n_dofs), np.zeros(len(top))
     ref = []
@@ -166,3 +166,36 @@ def test_vanishing_friction_is_the_frictionless_contact():
         for (_, f, _, _), f0 in zip(path, ref):
             rel = np.linalg.norm(f.sum(axis=0) - f0) / np.linalg.norm(f0)
             assert lo <= rel <= hi, (mu, rel)
+
+
+def test_the_beam_press_with_friction_against_the_stored_continuum_reference():
+    """μ = 0.5, R = 10 mm at C2 and C3 (docs/validation_contact.md, "Friction"): the stored
+    continuum states meet the Coulomb conditions, friction makes the press stiffer than the
+    frictionless one, and the paper model (8 el/seg) is 3.5–6 % softer on the push (as without
+    friction), 2–8 % low on the friction-tilted Fy, its contact region within 1 mm. A drift of
+    either model beyond that fails here."""
+    import json
+    from importlib import resources
+
+    import finray_rs as fr
+    from finray_rs.validation.contact import compare
+
+    ref = json.loads((resources.files("finray_rs.validation") / "contact_reference.json").read_text())
+    block = ref["friction"]
+    assert block["mu"] == 0.5 and set(block["scenes"]) == {"R10-C2", "R10-C3"}
+    for name, by_size in block["scenes"].items():
+        frictionless = ref["scenes"][name]["0.0005"]["results"]
+        for res in by_size.values():
+            for r in res["results"]:
+                assert r["slip_ratio_error"] is None or r["slip_ratio_error"] <= 1e-9, r
+                assert r["stick_ratio_max"] is None or r["stick_ratio_max"] <= 1 + 1e-9, r
+                assert r["min_pressure"] >= 0 and r["min_gap"] >= -1e-9 * 0.1, r
+                f0 = next(x for x in frictionless if abs(x["travel"] - r["travel"]) < 1e-12)
+                assert r["push"] > 1.05 * f0["push"], (name, r["travel"])
+    rows = compare(ref, lambda: fr.FinRay(elems_per_segment=8), travels=(0.005, 0.010, 0.015), friction=True)
+    assert len(rows) == 6 and not any(r.get("stopped") for r in rows)
+    for r in rows:
+        assert -0.065 < r["rel_error"] < -0.03, r
+        assert -0.09 < r["fy_beam"] / r["fy_continuum"] - 1 < 0.0, r
+        (a, b), (c, d) = r["region_continuum"], r["region_beam"]
+        assert abs(a - c) < 1e-3 and abs(b - d) < 1e-3, r

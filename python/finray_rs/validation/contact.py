@@ -541,16 +541,27 @@ def beam_press(finger, radius: float, junction: int, travels=PRESS_TRAVELS, step
                friction: float = 0.0, **options) -> list:
     """The beam model's press of the same scene (:func:`finray_rs.contact.solve_contact`), with
     Coulomb ``friction``: per travel (push force [N], contact regions as arc-length intervals
-    [m], the force's y component on the finger [N])."""
+    [m], the force's y component on the finger [N]), or None past the travel where the beam
+    model's path stopped (a :class:`finray_rs.ConvergenceError`; ``stopped`` in :func:`compare`)."""
     from ..contact import Circle, solve_contact
 
     y = float(finger.nodes[finger.node(junction), 1])
     h = float(np.sqrt(12.0 * finger.model.description()["I"][0] / finger.model.description()["A"][0]))
     body = Circle(radius, x=-h / 2 - radius, y=y, motion=(1.0, 0.0), friction=friction)
+    from ..errors import ConvergenceError
+
     top = max(travels)
-    sol = solve_contact(finger, [body], travel=top, steps=max(1, math.ceil(top / step - 1e-9)), **options)
-    out = []
+    try:
+        sol = solve_contact(finger, [body], travel=top, steps=max(1, math.ceil(top / step - 1e-9)), **options)
+    except ConvergenceError as e:  # the path stops: the travels it reached
+        if e.solution is None:
+            raise
+        sol = e.solution
+    out: list = []
     for t in travels:
+        if t > sol.travel[-1] + 1e-9 * top:
+            out.append(None)
+            continue
         k = int(np.argmin(np.abs(sol.travel - t)))
         if abs(sol.travel[k] - t) > 1e-9 * top:
             raise RuntimeError(f"travel {t} is not a state of the path")
@@ -564,7 +575,8 @@ def compare(reference: dict, finger_factory, *, travels=PRESS_TRAVELS, friction:
     :func:`make_friction_reference`, at their μ): per scene and travel the push force of the
     finest continuum mesh that reached the travel, its mesh error estimate (the change from
     the next coarser mesh; NaN if none), the beam model's force and relative error, the
-    contact region's ends of both, and the force's y components (Fy)."""
+    contact region's ends of both, and the force's y components (Fy). Travels no mesh
+    reached are left out."""
     block = reference["friction"] if friction else reference
     mu = float(block["mu"]) if friction else 0.0
     rows = []
@@ -578,14 +590,20 @@ def compare(reference: dict, finger_factory, *, travels=PRESS_TRAVELS, friction:
         beam = beam_press(finger_factory(), any_res["radius"], any_res["junction"], travels=travels, friction=mu)
         for j, t in enumerate(travels):
             have = [sz for sz in sizes if at(by_size[sz], t) is not None]
+            if not have:  # no mesh reached this travel
+                continue
             c = at(by_size[have[0]], t)
             err = abs(c["push"] - at(by_size[have[1]], t)["push"]) if len(have) > 1 else float("nan")
+            if beam[j] is None:  # the beam model's path stopped before this travel
+                rows.append({"scene": name, "travel": t, "continuum": c["push"], "continuum_error": err,
+                             "beam": None, "rel_error": None, "stopped": True})
+                continue
             f, regions, fy = beam[j]
             ends = (min(a for a, _ in regions), max(b for _, b in regions)) if regions else None
             rows.append({"scene": name, "travel": t, "continuum": c["push"], "continuum_error": err,
                          "beam": f, "rel_error": f / c["push"] - 1, "region_continuum": c["region"],
                          "region_beam": ends, "sizes": have, "fy_continuum": c["force"][1], "fy_beam": fy,
-                         "stick_continuum": c.get("n_stick")})
+                         "stick_continuum": c.get("n_stick"), "n_contact_continuum": c["n_contact_nodes"]})
     return rows
 
 
@@ -619,3 +637,25 @@ if __name__ == "__main__":  # pragma: no cover - the reference runs
     if _args and _args[0] == "friction":
         _run, _args = make_friction_reference, _args[1:]
     _run(_args[0] if _args else os.path.join(os.path.dirname(__file__), "contact_reference.json"))
+
+
+def friction_table(rows: list[dict], model: str = "paper 8") -> str:
+    """Markdown of :func:`compare` rows with ``friction``: per scene and travel the continuum's
+    push force (± its mesh change; "h/2 only" where the finer mesh did not reach the travel),
+    its Fy, its sticking / slipping node counts and contact region, and the beam model's push,
+    relative error, Fy and region [mm]."""
+    lines = [f"| scene | travel [mm] | continuum push [N] | continuum Fy [N] | stick/slip nodes | region [mm] "
+             f"| {model} push [N] | error | {model} Fy [N] | {model} region [mm] |",
+             "|" + "---|" * 10]
+    for r in rows:
+        if r.get("stopped"):
+            continue
+        reg, rb = r["region_continuum"], r["region_beam"]
+        err = "h/2 only" if not np.isfinite(r["continuum_error"]) else f"± {r['continuum_error']:.1e}"
+        lines.append("| " + " | ".join([
+            r["scene"], f"{1e3 * r['travel']:g}", f"{r['continuum']:.4f} {err}", f"{r['fy_continuum']:+.4f}",
+            f"{r['stick_continuum']}/{r['n_contact_continuum'] - r['stick_continuum']}",
+            "—" if reg is None else f"{1e3 * reg[0]:.2f}–{1e3 * reg[1]:.2f}",
+            f"{r['beam']:.4f}", f"{100 * r['rel_error']:+.2f} %", f"{r['fy_beam']:+.4f}",
+            "—" if rb is None else f"{1e3 * rb[0]:.2f}–{1e3 * rb[1]:.2f}"]) + " |")
+    return "\n".join(lines)
