@@ -193,7 +193,9 @@ def test_the_beam_press_with_friction_against_the_stored_continuum_reference():
                 f0 = next(x for x in frictionless if abs(x["travel"] - r["travel"]) < 1e-12)
                 assert r["push"] > 1.05 * f0["push"], (name, r["travel"])
     rows = compare(ref, lambda: fr.FinRay(elems_per_segment=8), travels=(0.005, 0.010, 0.015), friction=True)
-    assert len(rows) == 6 and not any(r.get("stopped") for r in rows)
+    stored = {(n, r["travel"]) for n, by_size in block["scenes"].items() for res in by_size.values()
+              for r in res["results"] if r["travel"] <= 0.015 + 1e-12}
+    assert len(rows) == len(stored) >= 5 and not any(r.get("stopped") for r in rows)
     for r in rows:
         assert -0.065 < r["rel_error"] < -0.03, r
         assert -0.09 < r["fy_beam"] / r["fy_continuum"] - 1 < 0.0, r
