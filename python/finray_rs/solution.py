@@ -19,7 +19,15 @@ class Solution:
             last is 1.0 (the full load).
         states: (k, n, 3) per state and node (u [m], w [m], theta [rad]).
         iterations: (k,) Newton iterations of each state (0 for the initial state).
-        residuals: (k,) relative residual at convergence of each state.
+        residuals: (k,) relative residual at convergence of each state (the achieved
+            ``||R_free|| / scale``, scale as in :meth:`Model.solve`'s ``tol``).
+        residual_bounds: (k,) the relative bound each state's residual was accepted under,
+            ``residuals <= residual_bounds`` elementwise: ``tol``, or, for a state accepted at
+            its float64 round-off floor, ``min(4 eps (f_ro + |lambda| ||F||) / scale, cap)``
+            with ``cap = max(0.1, 4 eps cond_1(K))`` (docs/design.md "The round-off rule");
+            0 for the unloaded initial state, NaN where not recorded.
+        extended_precision: the tangent was assembled and factorized in double-double
+            (very fine meshes, docs/design.md "Double-double tangents").
         negative_eigenvalues: (k,) number of negative eigenvalues of the constrained tangent
             at each state (0 = stable; -1 = not computed there).
         reactions: (n, 3) force/moment each support exerts on the structure at the last state
@@ -50,6 +58,8 @@ class Solution:
     critical_points: tuple = ()
     path_length: np.ndarray | None = None
     stop_reason: str | None = None
+    residual_bounds: np.ndarray | None = None
+    extended_precision: bool = False
 
     @classmethod
     def _from_dict(cls, d: dict, converged: bool = False):
@@ -73,6 +83,8 @@ class Solution:
             ),
             path_length=d.get("path_length"),
             stop_reason=d.get("stop"),
+            residual_bounds=d.get("residual_bounds"),
+            extended_precision=bool(d.get("extended_precision", False)),
         )
 
     @property

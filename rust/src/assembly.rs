@@ -158,6 +158,107 @@ pub fn assemble_with_floor(
     floor2.sqrt()
 }
 
+/// Error-free product: `a·b = p + e` exactly (Dekker/Ogita–Rump–Oishi TwoProduct, via fma).
+#[inline]
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    (p, a.mul_add(b, -p))
+}
+
+/// Double-double sum `(ah + al) + (bh + bl)` (Knuth's TwoSum on the high parts).
+#[inline]
+pub(crate) fn dd_add(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    let s = a.0 + b.0;
+    let bb = s - a.0;
+    let e = (a.0 - (s - bb)) + (b.0 - bb) + a.1 + b.1;
+    let h = s + e;
+    (h, e - (h - s))
+}
+
+/// `coef · u · v` in double-double: the product `u·v` of two f64 is exact, then scaled.
+#[inline]
+fn dd_triple(coef: f64, u: f64, v: f64) -> (f64, f64) {
+    let (p, e) = two_prod(u, v);
+    let (h, l) = two_prod(coef, p);
+    let l = coef.mul_add(e, l);
+    let hh = h + l;
+    (hh, l - (hh - h))
+}
+
+/// [`assemble_with_floor`] with the tangent in double-double: `hi + lo` per stored entry.
+///
+/// Why: every entry of an element's tangent rounded to f64 on its own breaks the element's
+/// rigid-body null space by ε·|K_e| — a spurious spring of ε·12EI/h³ at every node of a
+/// long chain, and the assembled float64 tangent's solution is off by ~ε·n⁴ relative (a
+/// 3·10⁴-element cantilever's linear tip deflection by 10 %, measured; factorizing that
+/// f64 matrix in double-double does not help). Here each entry is the sum of products
+/// `coef·u_a·v_b` of the element's f64 row vectors (B of eq. 13, r and z of eq. 20),
+/// formed and summed to ~1e-32: a translation is annihilated exactly (the end entries of
+/// each vector are exact negatives), a rotation to ε of the element's own stiffness.
+/// Factorized in double-double ([`crate::linalg::Factorization::factorize_extended`]), the
+/// corrections of a 10⁶-element cantilever are accurate to ~1e-10.
+pub fn assemble_with_floor_extended(
+    model: &Model,
+    state: &[f64],
+    fint: &mut [f64],
+    hi: &mut [f64],
+    lo: &mut [f64],
+) -> f64 {
+    fint.fill(0.0);
+    hi.fill(0.0);
+    lo.fill(0.0);
+    let slots = &model.pattern().slots;
+    let mut floor2 = 0.0;
+    for (k, el) in model.elements().iter().enumerate() {
+        let p = model.element_dofs(k, state);
+        let (g, sec) = (&el.geometry, &el.section);
+        let ls = element::local_state(g, sec, el.releases, &p);
+        let f = element::roundoff_scale(g, sec, &ls, &p);
+        floor2 += f * f;
+        let q = element::internal_force(g, sec, el.releases, &p);
+        for (e, &node) in el.nodes.iter().enumerate() {
+            for d in 0..3 {
+                fint[3 * node + d] += q[3 * e + d];
+            }
+        }
+        let (c, s) = (ls.c, ls.s);
+        let r = [-c, -s, 0.0, c, s, 0.0];
+        let z = [s, -c, 0.0, -s, c, 0.0];
+        let inv_l = 1.0 / ls.l;
+        let zl: [f64; 6] = std::array::from_fn(|i| -z[i] * inv_l);
+        let mut b2 = zl;
+        b2[2] += 1.0;
+        let mut b3 = zl;
+        b3[5] += 1.0;
+        let ka = sec.ea / g.l0;
+        let cb = element::bending_matrix(sec.ei, g.l0, sec.shear_parameter(g.l0), el.releases);
+        let kn = ls.n * inv_l;
+        let km = (ls.m[0] + ls.m[1]) * inv_l * inv_l;
+        let sl = &slots[k];
+        for a in 0..6 {
+            for b in 0..6 {
+                let slot = sl[6 * a + b];
+                if slot == NO_SLOT {
+                    continue;
+                }
+                let mut v = dd_triple(ka, r[a], r[b]);
+                v = dd_add(v, dd_triple(cb[0][0], b2[a], b2[b]));
+                v = dd_add(v, dd_triple(cb[1][0], b3[a], b2[b]));
+                v = dd_add(v, dd_triple(cb[0][1], b2[a], b3[b]));
+                v = dd_add(v, dd_triple(cb[1][1], b3[a], b3[b]));
+                v = dd_add(v, dd_triple(kn, z[a], z[b]));
+                v = dd_add(v, dd_triple(km, r[a], z[b]));
+                v = dd_add(v, dd_triple(km, z[a], r[b]));
+                let slot = slot as usize;
+                let sum = dd_add((hi[slot], lo[slot]), v);
+                hi[slot] = sum.0;
+                lo[slot] = sum.1;
+            }
+        }
+    }
+    floor2.sqrt()
+}
+
 /// The Rayleigh quotient `φᵀKφ / φᵀφ` of the tangent at `state` for a mode `phi` given at
 /// the free dofs (`free_dofs[i]` the global dof of free dof i), summed element by element in
 /// the factored form of [`element::mode_energy`]: accurate where the tangent's entries are

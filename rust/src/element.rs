@@ -102,7 +102,7 @@ pub struct LocalState {
 /// With shear parameter Φ (0 = Euler–Bernoulli) the Timoshenko law
 /// `EI/(L0(1+Φ)) [[4+Φ, 2−Φ], [2−Φ, 4+Φ]]`; one end released: `12·EI/(L0(4+Φ))`.
 #[inline]
-fn bending_matrix(ei: f64, l0: f64, phi: f64, releases: Releases) -> [[f64; 2]; 2] {
+pub(crate) fn bending_matrix(ei: f64, l0: f64, phi: f64, releases: Releases) -> [[f64; 2]; 2] {
     let k = ei / (l0 * (1.0 + phi));
     let kc = 12.0 * ei / (l0 * (4.0 + phi));
     match releases {

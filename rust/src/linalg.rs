@@ -20,7 +20,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::utils::{permute_self_adjoint_scratch, permute_self_adjoint_to_unsorted};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, MatMut, Par, Side, Spec};
+use faer::{fx128, Conj, MatMut, Par, Side, Spec};
 
 use crate::assembly::Pattern;
 use crate::error::{Error, Result};
@@ -45,6 +45,7 @@ pub struct Symbolic {
     perm_fwd: Vec<usize>,
     diag: Vec<usize>,
     scratch: StackReq,
+    scratch_extended: StackReq,
 }
 
 /// Inertia of a factorized symmetric matrix.
@@ -84,14 +85,14 @@ impl Symbolic {
             ..Default::default()
         };
         let failed = |e| Error::InvalidInput(format!("symbolic factorization failed: {e:?}"));
-        let amd = factorize_symbolic_cholesky(
+        let ordered = factorize_symbolic_cholesky(
             matrix.as_ref(),
             Side::Upper,
             SymmetricOrdering::Amd,
             params,
         )
         .map_err(failed)?;
-        let perm_fwd = match amd.perm() {
+        let perm_fwd = match ordered.perm() {
             Some(p) => p.arrays().0.to_vec(),
             None => (0..n).collect(),
         };
@@ -102,7 +103,7 @@ impl Symbolic {
         let mut new_val = vec![0.0; nnz];
         let mut new_col_ptr = vec![0usize; n + 1];
         let mut new_row_idx = vec![0usize; nnz];
-        let (permuted, gather) = match amd.perm() {
+        let (permuted, gather) = match ordered.perm() {
             Some(perm) => {
                 let mut mem = MemBuffer::new(permute_self_adjoint_scratch::<usize>(n));
                 let view = permute_self_adjoint_to_unsorted(
@@ -136,7 +137,7 @@ impl Symbolic {
             params,
         )
         .map_err(failed)?;
-        if cholesky.len_val() != amd.len_val() || gather.len() != nnz {
+        if cholesky.len_val() != ordered.len_val() || gather.len() != nnz {
             return Err(Error::InvalidInput(
                 "internal: the pre-permuted pattern does not match the symbolic factorization"
                     .into(),
@@ -157,6 +158,13 @@ impl Symbolic {
             ),
             cholesky.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]);
+        let scratch_extended = StackReq::any_of(&[
+            cholesky.factorize_numeric_ldlt_scratch::<fx128>(
+                Par::Seq,
+                Spec::<LdltParams, fx128>::default(),
+            ),
+            cholesky.solve_in_place_scratch::<fx128>(1, Par::Seq),
+        ]);
         Ok(Self {
             n,
             permuted,
@@ -166,6 +174,7 @@ impl Symbolic {
             perm_fwd,
             diag: pattern.diag.clone(),
             scratch,
+            scratch_extended,
         })
     }
 
@@ -190,6 +199,18 @@ pub struct Factorization<'s> {
     valid: bool,
     /// pivots below this fraction of their diagonal entry count as zero
     singular_ratio: f64,
+    /// double-double buffers, allocated on the first [`Factorization::factorize_extended`]
+    extended: Option<Extended>,
+    /// the valid factorization is the double-double one
+    extended_valid: bool,
+}
+
+/// Buffers of a double-double (faer's `fx128`, ≈ 32 digits) factorization.
+struct Extended {
+    permuted_values: Vec<fx128>,
+    l_values: Vec<fx128>,
+    rhs: Vec<fx128>,
+    mem: MemBuffer,
 }
 
 impl<'s> Factorization<'s> {
@@ -202,6 +223,8 @@ impl<'s> Factorization<'s> {
             mem: MemBuffer::new(symbolic.scratch),
             valid: false,
             singular_ratio: SINGULAR_PIVOT_RATIO,
+            extended: None,
+            extended_valid: false,
         }
     }
 
@@ -216,6 +239,7 @@ impl<'s> Factorization<'s> {
     /// Factorize the matrix with the given upper-triangle values (pattern of the symbolic).
     pub fn factorize(&mut self, values: &[f64]) -> std::result::Result<Inertia, FactorError> {
         self.valid = false;
+        self.extended_valid = false;
         if values.iter().any(|v| !v.is_finite()) {
             return Err(FactorError::NotFinite);
         }
@@ -246,9 +270,23 @@ impl<'s> Factorization<'s> {
                 ratio: 0.0,
             });
         }
+        let l_values = &self.l_values;
+        let inertia = self.inertia(values, |pos| l_values[pos])?;
+        self.valid = true;
+        Ok(inertia)
+    }
+
+    /// Inertia from the pivots `pivot(position in L)`; a pivot below the singular ratio of
+    /// its diagonal entry `values[diag]` is a singular tangent.
+    fn inertia(
+        &self,
+        values: &[f64],
+        pivot: impl Fn(usize) -> f64,
+    ) -> std::result::Result<Inertia, FactorError> {
+        let sym = self.symbolic;
         let mut inertia = Inertia::default();
         for k in 0..sym.n {
-            let d = self.l_values[sym.d_pos[k]];
+            let d = pivot(sym.d_pos[k]);
             let orig = sym.perm_fwd[k];
             let a_kk = values[sym.diag[orig]].abs();
             let ratio = d.abs() / a_kk.max(f64::MIN_POSITIVE);
@@ -264,17 +302,93 @@ impl<'s> Factorization<'s> {
                 inertia.positive += 1;
             }
         }
-        self.valid = true;
         Ok(inertia)
+    }
+
+    /// [`Factorization::factorize`] of the matrix with values `hi + lo` (double-double, as
+    /// [`crate::assembly::assemble_with_floor_extended`] gives them), in double-double: the
+    /// pivots and the later solves carry ~32 digits. About 5× the time of the f64 one.
+    pub fn factorize_extended(
+        &mut self,
+        hi: &[f64],
+        lo: &[f64],
+    ) -> std::result::Result<Inertia, FactorError> {
+        self.valid = false;
+        self.extended_valid = false;
+        if hi.iter().chain(lo).any(|v| !v.is_finite()) {
+            return Err(FactorError::NotFinite);
+        }
+        let sym = self.symbolic;
+        let ext = self.extended.get_or_insert_with(|| Extended {
+            permuted_values: vec![fx128::from(0.0); sym.gather.len()],
+            l_values: vec![fx128::from(0.0); sym.cholesky.len_val()],
+            rhs: vec![fx128::from(0.0); sym.n],
+            mem: MemBuffer::new(sym.scratch_extended),
+        });
+        for (v, &p) in ext.permuted_values.iter_mut().zip(&sym.gather) {
+            *v = fx128 { 0: hi[p], 1: lo[p] };
+        }
+        let a = SparseColMatRef::new(sym.permuted.as_ref(), &ext.permuted_values);
+        let zero = fx128::from(0.0);
+        let reg = LdltRegularization {
+            dynamic_regularization_signs: None,
+            dynamic_regularization_delta: zero,
+            dynamic_regularization_epsilon: zero,
+        };
+        let res = sym.cholesky.factorize_numeric_ldlt(
+            &mut ext.l_values,
+            a,
+            Side::Upper,
+            reg,
+            Par::Seq,
+            MemStack::new(&mut ext.mem),
+            Spec::<LdltParams, fx128>::default(),
+        );
+        if let Err(faer::linalg::cholesky::ldlt::factor::LdltError::ZeroPivot { index }) = res {
+            let k = index.saturating_sub(1).min(sym.n - 1);
+            return Err(FactorError::Singular {
+                free_dof: sym.perm_fwd[k],
+                ratio: 0.0,
+            });
+        }
+        let ext = self.extended.as_ref().expect("allocated above");
+        let inertia = self.inertia(hi, |pos| ext.l_values[pos].0)?;
+        self.valid = true;
+        self.extended_valid = true;
+        Ok(inertia)
+    }
+
+    /// Is the valid factorization the double-double one?
+    pub fn is_extended(&self) -> bool {
+        self.valid && self.extended_valid
     }
 
     /// Solve `A x = rhs` in place with the last successful factorization.
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         assert!(self.valid, "solve without a valid factorization");
         let sym = self.symbolic;
+        let n = rhs.len();
+        if self.extended_valid {
+            let ext = self
+                .extended
+                .as_mut()
+                .expect("extended factorization is valid");
+            for (xk, &orig) in ext.rhs.iter_mut().zip(&sym.perm_fwd) {
+                *xk = fx128::from(rhs[orig]);
+            }
+            LdltRef::new(&sym.cholesky, &ext.l_values).solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(&mut ext.rhs, n, 1),
+                Par::Seq,
+                MemStack::new(&mut ext.mem),
+            );
+            for (xk, &orig) in ext.rhs.iter().zip(&sym.perm_fwd) {
+                rhs[orig] = xk.0 + xk.1;
+            }
+            return;
+        }
         let ldlt = LdltRef::new(&sym.cholesky, &self.l_values);
         let stack = MemStack::new(&mut self.mem);
-        let n = rhs.len();
         let x = &mut self.permuted_rhs;
         for (xk, &orig) in x.iter_mut().zip(&sym.perm_fwd) {
             *xk = rhs[orig];

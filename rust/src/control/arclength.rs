@@ -540,7 +540,8 @@ pub fn follow(s: ArcStart, fref: &[f64], ctl: &ArcLengthControl) -> TraceResult 
         ref_du = new_du;
         ref_dl = dl;
         length += step_len;
-        trace.path.push(lambda, &state, iterations, residual);
+        let bound = ws.residual_bound(ctl.newton.tol, residual);
+        trace.path.push(lambda, &state, iterations, residual, bound);
         trace.path.negative_pivots[step_index + 1] = Some(watch.negative());
         trace.path_length.push(length);
         // Adapt the arc length to the convergence rate.

@@ -296,7 +296,7 @@ pub fn switch_branch(
             "the critical point's state is not an equilibrium of this model under these loads at λ = {lambda_c} (relative residual {rel:.2e} > {eq_tol:.1e}): a point of another model or load?"
         ))));
     }
-    trace.path.push(lambda_c, &state_c, 0, rel);
+    trace.path.push(lambda_c, &state_c, 0, rel, eq_tol);
     trace.path_length.push(0.0);
     // The bifurcation state is located to the point where its tangent is singular: only an
     // exactly zero pivot counts as singular there (as while locating it); the first step onto
@@ -473,7 +473,10 @@ pub fn switch_branch(
     let step_len = (wdot(&b.w2, &du, &du) + psi2 * dl * dl).sqrt();
     let iterations = relax_iterations + conv.iterations;
     trace.path.n_iterations += iterations;
-    trace.path.push(lambda, &trial, iterations, conv.residual);
+    let bound = ws.residual_bound(ctl.newton.tol, conv.residual);
+    trace
+        .path
+        .push(lambda, &trial, iterations, conv.residual, bound);
     trace.path.negative_pivots[1] = Some(conv.inertia.negative);
     trace.path_length.push(step_len);
     let crossed_max = lambda >= ctl.max_load_factor;

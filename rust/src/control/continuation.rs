@@ -382,6 +382,7 @@ pub fn finish(mut trace: Trace, ws: &mut Workspace, lambda: f64, fref: &[f64]) -
         ws.model.complete_state(s);
     }
     trace.path.n_factorizations = ws.n_factorizations;
+    trace.path.extended_precision = ws.extended == Some(true);
     trace
 }
 
@@ -452,7 +453,7 @@ pub fn start<'m>(
     };
     let state = vec![0.0; model.n_dofs()];
     let trial = state.clone();
-    trace.path.push(0.0, &state, 0, 0.0);
+    trace.path.push(0.0, &state, 0, 0.0, 0.0);
     trace.path_length.push(0.0);
     let inertia0 = match factorize_initial(&mut ws, &state) {
         Ok(i) => i,

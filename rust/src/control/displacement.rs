@@ -243,9 +243,10 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &DisplacementControl) -> TraceRes
         watch.commit();
         s = next;
         trace.path.n_iterations += conv.iterations;
+        let bound = ws.residual_bound(ctl.newton.tol, conv.residual);
         trace
             .path
-            .push(lambda, &state, conv.iterations, conv.residual);
+            .push(lambda, &state, conv.iterations, conv.residual, bound);
         trace.path.negative_pivots[step_index + 1] = Some(watch.negative());
         let prev = *trace.path_length.last().unwrap_or(&0.0);
         trace.path_length.push(prev + dd_total.abs());

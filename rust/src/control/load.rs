@@ -116,6 +116,7 @@ pub(crate) fn next_target(lambda: f64, step: f64, grid: Option<f64>) -> f64 {
 
 fn fail(error: Error, mut path: Path, ws: &Workspace) -> Box<Failure> {
     path.n_factorizations = ws.n_factorizations;
+    path.extended_precision = ws.extended == Some(true);
     for s in path.states.iter_mut() {
         ws.model.complete_state(s);
     }
@@ -184,8 +185,16 @@ fn check_step(
 pub(crate) fn diagnosis(ws: &mut Workspace, state: &[f64]) -> String {
     let history: Vec<String> = ws.history.iter().map(|r| format!("{r:.1e}")).collect();
     let mut out = format!(
-        " Relative residuals of the last attempt: [{}].",
-        history.join(", ")
+        " Relative residuals of the last attempt: [{}]; its float64 round-off floor at the \
+         last iterate is {:.1e} relative (a residual there is accepted once Newton stops \
+         improving it, below the conditioning cap{}).",
+        history.join(", "),
+        ws.last_floor_rel,
+        if ws.extended == Some(true) {
+            "; the tangent was factorized in double-double"
+        } else {
+            ""
+        }
     );
     let nf = ws.free_dofs.len();
     let (mut x, mut y) = (vec![0.0; nf], vec![0.0; nf]);
@@ -253,7 +262,7 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
     let mut ws = Workspace::new(model);
     let mut state = vec![0.0; model.n_dofs()];
     let mut trial = state.clone();
-    path.push(0.0, &state, 0, 0.0);
+    path.push(0.0, &state, 0, 0.0, 0.0);
 
     // The undeformed structure must not be a mechanism.
     ws.assemble(&state);
@@ -309,10 +318,11 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
                 std::mem::swap(&mut state, &mut trial);
                 lambda = target;
                 path.n_iterations += stats.iterations;
-                path.push(lambda, &state, stats.iterations, stats.residual);
+                let bound = ws.residual_bound(ctl.newton.tol, stats.residual);
+                path.push(lambda, &state, stats.iterations, stats.residual, bound);
                 let last = path.states.len() - 1;
                 path.negative_pivots[last] = Some(negative);
-                if ctl.adaptive && stats.iterations <= ctl.fast_iterations {
+                if ctl.adaptive && stats.iterations_to_floor <= ctl.fast_iterations {
                     step = (step * 1.5).min(max_step);
                 }
             }
@@ -346,6 +356,7 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
         model.complete_state(s);
     }
     path.n_factorizations = ws.n_factorizations;
+    path.extended_precision = ws.extended == Some(true);
     Ok(path)
 }
 

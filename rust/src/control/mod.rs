@@ -14,7 +14,7 @@ pub mod interrupt;
 pub mod load;
 pub mod prescribed;
 
-use crate::assembly::assemble_with_floor;
+use crate::assembly::{assemble_with_floor, assemble_with_floor_extended};
 use crate::error::{dof_name, Error};
 use crate::linalg::{FactorError, Factorization, Inertia};
 use crate::model::{Model, NOT_FREE};
@@ -30,6 +30,16 @@ pub const ROUNDOFF_FACTOR: f64 = 4.0;
 /// alone. Below it a floor residual is accepted without a condition estimate (most floors:
 /// a 10⁴-element cantilever at ~1.7e-2, EA·L²/EI = 1e14 at ~5e-2).
 pub const MIN_FLOOR_CAP: f64 = 0.1;
+
+/// Models with fewer free dofs than this are always factorized in float64.
+pub const EXTENDED_MIN_FREE: usize = 3_000;
+
+/// A tangent whose 1-norm condition estimate κ₁ (at the first factorization of a solve)
+/// exceeds this over ε is assembled and factorized in double-double from then on
+/// ([`assemble_with_floor_extended`]): the float64 tangent's solutions are off by about
+/// 1.5e-5·ε·κ₁ relative on long cantilevers (4e-4 at 10⁴ elements, 4e-2 at 3·10⁴, O(1)
+/// from 10⁵: Newton's corrections become noise), the double-double ones by < 1e-13.
+pub const EXTENDED_CONDITION: f64 = 10.0;
 
 /// Is the residual `r` (relative `rel`) at its float64 floor `floor` and within `cap`?
 #[inline]
@@ -90,6 +100,12 @@ pub struct Path {
     pub iterations: Vec<usize>,
     /// relative residual at convergence of each state
     pub residuals: Vec<f64>,
+    /// the relative bound each state's residual was accepted under: `tol`, or (accepted at
+    /// its float64 floor, [`ROUNDOFF_FACTOR`]) the floor relative to the load scale, capped
+    /// by [`Workspace::floor_cap`]; `residuals[i] <= residual_bounds[i]` always
+    pub residual_bounds: Vec<f64>,
+    /// the tangent was factorized in double-double ([`EXTENDED_CONDITION`])
+    pub extended_precision: bool,
     /// negative eigenvalues of the constrained tangent at each state (None: not factorized)
     pub negative_pivots: Vec<Option<usize>>,
     /// support reactions (3n, zero at free dofs) at the last state: force the support exerts
@@ -101,11 +117,13 @@ pub struct Path {
 }
 
 impl Path {
-    fn push(&mut self, lambda: f64, state: &[f64], iterations: usize, residual: f64) {
+    /// Record a converged state; `bound` is [`Workspace::residual_bound`] of its residual.
+    fn push(&mut self, lambda: f64, state: &[f64], iterations: usize, residual: f64, bound: f64) {
         self.load_factors.push(lambda);
         self.states.push(state.to_vec());
         self.iterations.push(iterations);
         self.residuals.push(residual);
+        self.residual_bounds.push(bound.max(residual));
         self.negative_pivots.push(None);
     }
 }
@@ -204,6 +222,9 @@ impl std::fmt::Display for StepFailure {
 #[derive(Clone, Copy, Debug)]
 pub struct StepStats {
     pub iterations: usize,
+    /// iterations until the residual first reached `tol` or its float64 floor (the rest
+    /// only wait for Newton to stop improving it): what step adaptation counts
+    pub iterations_to_floor: usize,
     pub residual: f64,
     /// inertia of the tangent at the starting state (its first factorization), if factorized
     pub start_inertia: Option<Inertia>,
@@ -221,6 +242,13 @@ pub struct Workspace<'m> {
     pub factor: Factorization<'m>,
     /// upper-triangle tangent values (pattern of the model)
     pub values: Vec<f64>,
+    /// low parts of the double-double tangent `values + values_lo` (empty unless the
+    /// solve may use it, see [`EXTENDED_CONDITION`]); valid for assembly `lo_assembly`
+    pub values_lo: Vec<f64>,
+    lo_assembly: u64,
+    /// factorize in double-double? (None: not decided yet; decided at the first
+    /// factorization of an assembled state)
+    pub extended: Option<bool>,
     /// global internal force (3n)
     pub fint: Vec<f64>,
     /// free-dof residual and correction
@@ -254,6 +282,11 @@ pub struct Workspace<'m> {
     /// the largest relative residual accepted at its float64 floor above [`MIN_FLOOR_CAP`]
     /// in this solve, and the cap it was accepted under (0, 0: none)
     pub floor_accepted: (f64, f64),
+    /// the bound of the last residual accepted at its float64 floor (relative):
+    /// min(floor / scale, cap)
+    pub floor_bound: f64,
+    /// the float64 floor relative to the load scale at the last [`Workspace::residual`]
+    pub last_floor_rel: f64,
 }
 
 /// Default of [`Workspace::max_total_iterations`].
@@ -277,6 +310,13 @@ impl<'m> Workspace<'m> {
             model,
             factor: Factorization::new(model.symbolic()),
             values: vec![0.0; model.pattern().nnz()],
+            values_lo: Vec::new(),
+            lo_assembly: u64::MAX,
+            extended: if nf < EXTENDED_MIN_FREE {
+                Some(false)
+            } else {
+                None
+            },
             fint: vec![0.0; model.n_dofs()],
             residual: vec![0.0; nf],
             delta: vec![0.0; nf],
@@ -294,17 +334,36 @@ impl<'m> Workspace<'m> {
             floor_cap_cache: None,
             cond_scratch: [Vec::new(), Vec::new()],
             floor_accepted: (0.0, 0.0),
+            floor_bound: 0.0,
+            last_floor_rel: 0.0,
         }
     }
 
     /// Assemble internal force and tangent at `state` unless already done.
     pub fn assemble(&mut self, state: &[f64]) {
         if !self.assembled {
-            self.fint_roundoff =
-                assemble_with_floor(self.model, state, &mut self.fint, &mut self.values);
-            self.assembled = true;
             self.assembly_count += 1;
+            if self.extended == Some(false) {
+                self.fint_roundoff =
+                    assemble_with_floor(self.model, state, &mut self.fint, &mut self.values);
+            } else {
+                self.values_lo.resize(self.values.len(), 0.0);
+                self.fint_roundoff = assemble_with_floor_extended(
+                    self.model,
+                    state,
+                    &mut self.fint,
+                    &mut self.values,
+                    &mut self.values_lo,
+                );
+                self.lo_assembly = self.assembly_count;
+            }
+            self.assembled = true;
         }
+    }
+
+    /// Are `values + values_lo` the double-double tangent of the assembled state?
+    fn lo_valid(&self) -> bool {
+        self.assembled && self.lo_assembly == self.assembly_count
     }
 
     /// The float64 floor of `‖R_free‖` [N] at the assembled state and load factor `lambda`:
@@ -406,15 +465,31 @@ impl<'m> Workspace<'m> {
         if r > floor {
             return false;
         }
+        let floor_rel = if rel > 0.0 { floor * rel / r } else { 0.0 };
         if rel <= MIN_FLOOR_CAP {
+            self.floor_bound = floor_rel.min(MIN_FLOOR_CAP);
             return true;
         }
         let cap = self.floor_cap();
         let ok = at_roundoff_floor(r, rel, floor, cap);
-        if ok && rel > self.floor_accepted.0 {
-            self.floor_accepted = (rel, cap);
+        if ok {
+            self.floor_bound = floor_rel.min(cap);
+            if rel > self.floor_accepted.0 {
+                self.floor_accepted = (rel, cap);
+            }
         }
         ok
+    }
+
+    /// The relative bound a residual `rel` just accepted was accepted under: `tol` if it is
+    /// within it, else the round-off bound of its acceptance at the floor
+    /// ([`Workspace::accept_at_floor`]).
+    pub fn residual_bound(&self, tol: f64, rel: f64) -> f64 {
+        if rel <= tol {
+            tol
+        } else {
+            self.floor_bound.max(rel)
+        }
     }
 
     /// Free-dof residual `R = F_int − λ F` into `self.residual`; returns (‖R‖, scale).
@@ -434,13 +509,41 @@ impl<'m> Workspace<'m> {
         // The load at this λ, not the total: a cut step is judged like a fresh solve of
         // the same load (the same tolerance and the same divergence test).
         let scale = (lambda.abs() * fref_norm).max(react2.sqrt());
-        (r2.sqrt(), if scale > 0.0 { scale } else { 1.0 })
+        let scale = if scale > 0.0 { scale } else { 1.0 };
+        self.last_floor_rel = self.residual_floor(lambda, fref_norm) / scale;
+        (r2.sqrt(), scale)
     }
 
     /// Factorize the assembled tangent.
+    ///
+    /// In double-double when the solve decided so ([`EXTENDED_CONDITION`]); the decision is
+    /// made here, at the first factorization of a state assembled by [`Workspace::assemble`].
+    /// Values changed outside it (`assembled` false) are factorized in float64.
     pub fn factorize(&mut self) -> Result<Inertia, FactorError> {
         self.n_factorizations += 1;
-        let res = self.factor.factorize(&self.values);
+        let mut res = if self.extended == Some(true) && self.lo_valid() {
+            self.factor
+                .factorize_extended(&self.values, &self.values_lo)
+        } else {
+            self.factor.factorize(&self.values)
+        };
+        if self.extended.is_none() && self.lo_valid() {
+            if res.is_ok() {
+                self.last_inertia = res.ok();
+                let kappa = self.condition_estimate().unwrap_or(f64::INFINITY);
+                self.extended = Some(!(f64::EPSILON * kappa <= EXTENDED_CONDITION));
+            } else {
+                // a singular or non-finite float64 tangent: judge it in double-double
+                self.extended = Some(true);
+            }
+            if self.extended == Some(true) {
+                res = self
+                    .factor
+                    .factorize_extended(&self.values, &self.values_lo);
+            } else {
+                self.values_lo = Vec::new();
+            }
+        }
         self.last_inertia = res.ok();
         self.factored_assembly = if res.is_ok() {
             self.assembly_count
@@ -540,6 +643,7 @@ pub fn newton_fixed_load(
     let mut start_inertia = None;
     let mut first_correction = 0.0;
     let mut iterate_negative = None;
+    let mut to_floor = None;
     ws.history.clear();
     for it in 0..=opts.max_iter {
         ws.assemble(state);
@@ -553,8 +657,15 @@ pub fn newton_fixed_load(
         // let go on, since the floor estimate is an upper bound.
         let stagnated = it >= 2 && rel >= 0.5 * ws.history[it - 1];
         let at_floor = stagnated && ws.accept_at_floor(r, rel, lambda, fref_norm);
+        if to_floor.is_none()
+            && it > 0
+            && (rel <= opts.tol || r <= ws.residual_floor(lambda, fref_norm))
+        {
+            to_floor = Some(it);
+        }
         let converged = |it: usize| StepStats {
             iterations: it,
+            iterations_to_floor: to_floor.unwrap_or(it),
             residual: rel,
             start_inertia,
             first_correction,

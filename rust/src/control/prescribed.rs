@@ -197,10 +197,11 @@ impl PrescribedSolver {
                 model.complete_state(s);
             }
             out.path.n_factorizations = ws.n_factorizations;
+            out.path.extended_precision = ws.extended == Some(true);
             out
         };
 
-        out.path.push(0.0, &state, 0, 0.0);
+        out.path.push(0.0, &state, 0, 0.0, 0.0);
         ws.assemble(&state);
         record(&mut out, &ws, 0.0);
         match ws.factorize() {
@@ -303,8 +304,9 @@ impl PrescribedSolver {
                     std::mem::swap(&mut state, &mut trial);
                     lambda = target;
                     out.path.n_iterations += stats.iterations;
+                    let bound = ws.residual_bound(ctl.newton.tol, stats.residual);
                     out.path
-                        .push(lambda, &state, stats.iterations, stats.residual);
+                        .push(lambda, &state, stats.iterations, stats.residual, bound);
                     // `ws` holds the assembly of the converged state.
                     record(&mut out, &ws, lambda);
                     // Exact tangent there: the next predictor and the stability count.
@@ -316,7 +318,7 @@ impl PrescribedSolver {
                         }
                         Err(_) => factor_at_state = false,
                     }
-                    if ctl.adaptive && stats.iterations <= ctl.fast_iterations {
+                    if ctl.adaptive && stats.iterations_to_floor <= ctl.fast_iterations {
                         step = (step * 1.5).min(max_step);
                     }
                 }

@@ -141,6 +141,14 @@ pub(crate) fn path_dict<'py>(py: Python<'py>, p: &Path, m: &Model) -> PyResult<B
         "residuals",
         Array1::from_vec(p.residuals.clone()).into_pyarray(py),
     )?;
+    // one bound per state (a path built elsewhere without them: NaN, "not recorded")
+    let bounds = if p.residual_bounds.len() == k {
+        p.residual_bounds.clone()
+    } else {
+        vec![f64::NAN; k]
+    };
+    d.set_item("residual_bounds", Array1::from_vec(bounds).into_pyarray(py))?;
+    d.set_item("extended_precision", p.extended_precision)?;
     d.set_item(
         "negative_eigenvalues",
         Array1::from_iter(p.negative_pivots.iter().map(|o| o.map_or(-1, |v| v as i64)))
