@@ -19,14 +19,16 @@ def cantilever(n, EA):
                  E=1.0, A=EA, I=1.0, supports={0: "clamped"})
 
 
-def test_a_20000_element_cantilever_follows_the_elastica_with_honest_residuals():
+def test_an_8000_element_cantilever_in_double_double_follows_the_elastica():
     # was: 3e4 elements raised (a "critical point" under 1e-2 of the load), 1e5 raised
-    # ConvergenceError in the first step: the float64 tangent's corrections were noise
-    n, EA, P = 20_000, 1e8, 1.0
+    # ConvergenceError in the first step: the float64 tangent's corrections were noise.
+    # 8,000 elements at EA·L²/EI = 1e8 (eps·kappa_1 > 10) already take the double-double
+    # path and keep the test short; 1e5 and 1e6: benchmarks/large_models.py
+    n, EA, P = 8_000, 1e8, 1.0
     m = cantilever(n, EA)
     F = np.zeros((n + 1, 3))
     F[-1, 1] = -P
-    sol = m.solve(F, increments=4)
+    sol = m.solve(F, increments=1)
     assert sol.extended_precision
     u, w, th = elastica_cantilever_tip(P)
     tip = sol.states[-1][-1]

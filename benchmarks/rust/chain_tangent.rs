@@ -17,6 +17,9 @@ use finray_rs::linalg::Factorization;
 use finray_rs::model::ModelSpec;
 use finray_rs::Model;
 
+/// (tangent, factorization, high parts, low parts if double-double)
+type Case<'a> = (&'a str, &'a str, &'a [f64], Option<&'a [f64]>);
+
 fn cantilever(n: usize, ea: f64) -> Model {
     let mut fixed = vec![[false; 3]; n + 1];
     fixed[0] = [true; 3];
@@ -52,7 +55,7 @@ fn main() {
         let fi = model.free_index();
         let mut rhs = vec![0.0; model.n_free()];
         rhs[fi[3 * n + 1]] = 1.0;
-        let cases: [(&str, &str, &[f64], Option<&[f64]>); 3] = [
+        let cases: [Case; 3] = [
             ("float64", "float64", &values, None),
             ("float64", "double-double", &values, Some(&zeros)),
             ("double-double", "double-double", &hi, Some(&lo)),

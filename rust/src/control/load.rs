@@ -178,6 +178,20 @@ fn check_step(
     Ok(after)
 }
 
+/// The float64 round-off floor of the last attempt's last iterate, for failure messages.
+pub(crate) fn floor_note(ws: &Workspace) -> String {
+    format!(
+        " The float64 round-off floor at the last iterate is {:.1e} relative (a residual \
+         there is accepted once Newton stops improving it, below the conditioning cap{}).",
+        ws.last_floor_rel,
+        if ws.extended == Some(true) {
+            "; the tangent was factorized in double-double"
+        } else {
+            ""
+        }
+    )
+}
+
 /// What the failure message says about the last converged `state` beyond the failed step:
 /// the residual history of the last attempt, whether the tangent there is nearly singular
 /// (the sign of a limit point) compared with the undeformed one, and a units hint for a
@@ -185,16 +199,8 @@ fn check_step(
 pub(crate) fn diagnosis(ws: &mut Workspace, state: &[f64]) -> String {
     let history: Vec<String> = ws.history.iter().map(|r| format!("{r:.1e}")).collect();
     let mut out = format!(
-        " Relative residuals of the last attempt: [{}]; its float64 round-off floor at the \
-         last iterate is {:.1e} relative (a residual there is accepted once Newton stops \
-         improving it, below the conditioning cap{}).",
-        history.join(", "),
-        ws.last_floor_rel,
-        if ws.extended == Some(true) {
-            "; the tangent was factorized in double-double"
-        } else {
-            ""
-        }
+        " Relative residuals of the last attempt: [{}].",
+        history.join(", ")
     );
     let nf = ws.free_dofs.len();
     let (mut x, mut y) = (vec![0.0; nf], vec![0.0; nf]);
@@ -376,7 +382,8 @@ fn final_error(
     let head = format!(
         "load step from λ = {lambda:.6} to {target:.6} failed: {why}; the step was cut to \
          {step:.2e} of the total load. The last converged state (λ = {lambda:.6}) has \
-         {negative} negative tangent eigenvalue(s)."
+         {negative} negative tangent eigenvalue(s).{}",
+        floor_note(ws)
     );
     match why {
         StepFailure::InertiaChanged { .. } | StepFailure::Jumped { .. } => {
