@@ -224,7 +224,8 @@ class Model:
                 (very stiff members, fine meshes) once Newton stops improving it, never a
                 relative residual above max(0.1, 4 eps cond_1(K)) (the conditioning cap,
                 docs/design.md "The round-off rule"). The residual reached is in
-                ``Solution.residuals``.
+                ``Solution.residuals``, the bound it was accepted under (``tol`` or its
+                round-off bound) in ``Solution.residual_bounds``.
             tol_disp: the next Newton correction (translations / model size, rotations in
                 rad) must be below this too.
             max_iter: Newton iterations per step before the step counts as failed.
