@@ -16,8 +16,9 @@ Two loads on the cantilever L = 1, EI = 1, EA = 1e4 (EA·L²/EI = 1e4), clamped 
 
 Per size: the outcome (solved, or the named error), wall time of the solve, the peak
 resident memory of the child process, Newton iterations, the largest relative residual
-accepted (floor residuals above 0.1 only under the conditioning cap of docs/design.md "The
-round-off rule"), and the tip error. The fitted log-log slopes of time and memory use the
+accepted with the bound it was accepted under (``Solution.residual_bounds``: tol, or the
+round-off bound of docs/design.md "The round-off rule"), whether the tangent was float64 or
+double-double (docs/design.md "Double-double tangents"), and the tip error. The fitted log-log slopes of time and memory use the
 sizes that solved.
 """
 
@@ -77,6 +78,8 @@ def _child(n: int, case: str) -> dict:
             "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             "iterations": int(sol.n_iterations) if hasattr(sol, "n_iterations") else int(np.sum(sol.iterations)),
             "states": len(sol.load_factors), "max_residual": float(np.max(sol.residuals)),
+            "max_bound": float(np.max(sol.residual_bounds)),
+            "precision": "double-double" if sol.extended_precision else "float64",
             "error": err, "mesh_error": mesh}
 
 
@@ -113,8 +116,8 @@ def main(argv=None) -> int:
         print(json.dumps(_child(int(a.child[0]), a.child[1])))
         return 0
     print("| case | elements | outcome | time [s] | peak RSS [MB] | Newton its | states | "
-          "max accepted residual | tip error | (mesh error) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "max accepted residual (its bound) | tangent | tip error | (mesh error) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for case in a.cases:
         rows = []
         for n in a.sizes:
@@ -122,14 +125,15 @@ def main(argv=None) -> int:
             rows.append(r)
             if r["outcome"] == "solved":
                 print(f"| {case} | {n} | solved | {r['seconds']:.2f} | {r['rss_mb']:.0f} | "
-                      f"{r['iterations']} | {r['states']} | {r['max_residual']:.2e} | "
+                      f"{r['iterations']} | {r['states']} | {r['max_residual']:.2e} "
+                      f"({r['max_bound']:.2e}) | {r['precision']} | "
                       f"{r['error']:.1e} | {r['mesh_error']:.1e} |", flush=True)
             else:
                 print(f"| {case} | {n} | {r['outcome']}: {r.get('detail', '')[:160]} | "
                       f"{r.get('seconds', float('nan')):.2f} | {r.get('rss_mb', float('nan')):.0f} "
-                      f"| | | | | |", flush=True)
+                      f"| | | | | | |", flush=True)
         print(f"| {case} | fitted log-log slope | | time {slope(rows, 'seconds'):.2f} | "
-              f"memory {slope(rows, 'rss_mb'):.2f} | | | | | |", flush=True)
+              f"memory {slope(rows, 'rss_mb'):.2f} | | | | | | |", flush=True)
     return 0
 
 
