@@ -116,6 +116,7 @@ pub(crate) fn next_target(lambda: f64, step: f64, grid: Option<f64>) -> f64 {
 
 fn fail(error: Error, mut path: Path, ws: &Workspace) -> Box<Failure> {
     path.n_factorizations = ws.n_factorizations;
+    path.extended_precision = ws.extended == Some(true);
     for s in path.states.iter_mut() {
         ws.model.complete_state(s);
     }
@@ -175,6 +176,20 @@ fn check_step(
         });
     }
     Ok(after)
+}
+
+/// The float64 round-off floor of the last attempt's last iterate, for failure messages.
+pub(crate) fn floor_note(ws: &Workspace) -> String {
+    format!(
+        " The float64 round-off floor at the last iterate is {:.1e} relative (a residual \
+         there is accepted once Newton stops improving it, below the conditioning cap{}).",
+        ws.last_floor_rel,
+        if ws.extended == Some(true) {
+            "; the tangent was factorized in double-double"
+        } else {
+            ""
+        }
+    )
 }
 
 /// What the failure message says about the last converged `state` beyond the failed step:
@@ -253,7 +268,7 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
     let mut ws = Workspace::new(model);
     let mut state = vec![0.0; model.n_dofs()];
     let mut trial = state.clone();
-    path.push(0.0, &state, 0, 0.0);
+    path.push(0.0, &state, 0, 0.0, 0.0);
 
     // The undeformed structure must not be a mechanism.
     ws.assemble(&state);
@@ -309,10 +324,11 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
                 std::mem::swap(&mut state, &mut trial);
                 lambda = target;
                 path.n_iterations += stats.iterations;
-                path.push(lambda, &state, stats.iterations, stats.residual);
+                let bound = ws.residual_bound(ctl.newton.tol, stats.residual);
+                path.push(lambda, &state, stats.iterations, stats.residual, bound);
                 let last = path.states.len() - 1;
                 path.negative_pivots[last] = Some(negative);
-                if ctl.adaptive && stats.iterations <= ctl.fast_iterations {
+                if ctl.adaptive && stats.iterations_to_floor <= ctl.fast_iterations {
                     step = (step * 1.5).min(max_step);
                 }
             }
@@ -346,6 +362,7 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
         model.complete_state(s);
     }
     path.n_factorizations = ws.n_factorizations;
+    path.extended_precision = ws.extended == Some(true);
     Ok(path)
 }
 
@@ -365,7 +382,8 @@ fn final_error(
     let head = format!(
         "load step from λ = {lambda:.6} to {target:.6} failed: {why}; the step was cut to \
          {step:.2e} of the total load. The last converged state (λ = {lambda:.6}) has \
-         {negative} negative tangent eigenvalue(s)."
+         {negative} negative tangent eigenvalue(s).{}",
+        floor_note(ws)
     );
     match why {
         StepFailure::InertiaChanged { .. } | StepFailure::Jumped { .. } => {
