@@ -255,9 +255,16 @@ def test_a_frictionless_free_object_slides_to_the_fingers_most_compliant_height(
     assert np.all(np.diff(closed.squeeze[first:]) > 0)
     # the same squeeze and pose with twice the steps (closest-point contact: no path
     # dependence from skin-point placement)
+    # (compared at the travels that are states of both paths: every station of the coarse
+    # one is a station of the fine one; a sub-step of a cut step need not be)
     fine = grasp(g, obj, travel=0.020, steps=40)
+    common = 0
     for k, t in enumerate(closed.travel):
         j = int(np.argmin(np.abs(fine.travel - t)))
-        assert fine.travel[j] == pytest.approx(t, abs=1e-15)
+        if abs(fine.travel[j] - t) > 1e-15:
+            assert abs(t / 0.001 - round(t / 0.001)) > 1e-9, t  # a coarse station is a fine one
+            continue
+        common += 1
         assert abs(fine.squeeze[j] - closed.squeeze[k]) <= 1e-9 * max(1.0, closed.squeeze[k])
         assert abs(fine.pose[j, 1] - closed.pose[k, 1]) <= 1e-9
+    assert common >= 21

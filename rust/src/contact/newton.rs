@@ -67,6 +67,30 @@ pub(super) struct SkinPoint {
     pub lambda: [f64; 2],
     /// friction state (bodies with friction)
     pub status: Status,
+    /// iterates of this step in which this closest point, carrying force, reversed its
+    /// motion along the skin (see [`ContactProblem::project_points`])
+    pub reversals: u8,
+    /// its last move along the skin [m]
+    pub last_move: f64,
+    /// held as a material point: its closest point jumped back and forth (a skin lying on
+    /// the body, whose gap minimum is flat)
+    pub pinned: bool,
+}
+
+impl SkinPoint {
+    /// A new point at (surface element `k`, ξ) with the given forces, not yet moved.
+    pub fn new(body: usize, k: usize, xi: f64, lambda: [f64; 2], status: Status) -> Self {
+        Self {
+            body,
+            k,
+            xi,
+            lambda,
+            status,
+            reversals: 0,
+            last_move: 0.0,
+            pinned: false,
+        }
+    }
 }
 
 /// The multipliers (λₙ, λₜ) [N] of every (body, surface node) and of the inserted skin
@@ -181,13 +205,13 @@ impl Multipliers {
             if !valid {
                 return None;
             }
-            out.points.push(SkinPoint {
-                body: b as usize,
-                k: k as usize,
-                xi: r[2],
-                lambda: [r[3], r[4]],
-                status: status(r[5])?,
-            });
+            out.points.push(SkinPoint::new(
+                b as usize,
+                k as usize,
+                r[2],
+                [r[3], r[4]],
+                status(r[5])?,
+            ));
         }
         Some(out)
     }
@@ -473,22 +497,24 @@ impl<'m> ContactProblem<'m> {
     /// Is skin point `sp` kept at the foot of its element's gap (a frictionless body, or a
     /// point sliding on a friction body; a sticking point is a material point)?
     pub(super) fn projected(&self, sp: &SkinPoint) -> bool {
-        self.closest_point
-            .load(std::sync::atomic::Ordering::Relaxed)
+        !sp.pinned
+            && self
+                .closest_point
+                .load(std::sync::atomic::Ordering::Relaxed)
             && (self.bodies[sp.body].body.friction == 0.0 || matches!(sp.status, Status::Slip(_)))
     }
 
-    /// The reference stiffness of the free bodies' pose unknowns (the contact-stiffness scale
-    /// r [N/m] for translations, r · size² [N·m/rad] for rotations): the floor of their
+    /// The reference stiffness of the free bodies' pose unknowns (`r_pose` [N/m] for
+    /// translations, times size² [N·m/rad] for rotations): the floor of their
     /// equilibration in the dense solve.
     fn pose_floor(&self, nq: usize) -> Vec<f64> {
         let size = self.model.size();
         (0..nq)
             .map(|l| {
                 if l % 3 == 2 {
-                    self.r * size * size
+                    self.r_pose * size * size
                 } else {
-                    self.r
+                    self.r_pose
                 }
             })
             .collect()
@@ -580,13 +606,13 @@ impl<'m> ContactProblem<'m> {
                 let l = lam.nodes[b * nn + j];
                 if l[0] > 0.0 || gap < 0.0 {
                     lam.nodes[b * nn + j] = [0.0, 0.0];
-                    lam.points.push(SkinPoint {
-                        body: b,
+                    lam.points.push(SkinPoint::new(
+                        b,
                         k,
-                        xi: e as f64,
-                        lambda: [l[0].max(0.0), 0.0],
-                        status: Status::Stick,
-                    });
+                        e as f64,
+                        [l[0].max(0.0), 0.0],
+                        Status::Stick,
+                    ));
                 }
             }
         }
@@ -631,6 +657,40 @@ impl<'m> ContactProblem<'m> {
                     }
                 }
             }
+            // A point carrying force whose foot turns back along the skin, by more than a
+            // twentieth of its element, a third time in one step is held where it is as a
+            // material point. Where the skin lies on the body its gap is nearly flat, and the
+            // feet swing back and forth between the ends of the wrap as the points' forces
+            // bend the skin, without end (each end needs a point of its own: the other gets
+            // one from its penetrating nodes or from the search after the Newton solve).
+            if sp.lambda[0] > 0.0 {
+                let s_old = self.surface.arc_length(self.model, sp.k, sp.xi);
+                let s_new = match to_node {
+                    Some(node) => {
+                        let &(_, kn, end) = self
+                            .surface
+                            .nodes
+                            .iter()
+                            .find(|&&(n, _, _)| n == node)
+                            .expect("an end of a surface element is a surface node");
+                        self.surface.arc_length(self.model, kn, end as f64)
+                    }
+                    None => self.surface.arc_length(self.model, k, xi),
+                };
+                let length = |k: usize| els[self.surface.elements[k].element].geometry.l0;
+                let ds = s_new - s_old;
+                let sp = &mut lam.points[i];
+                if ds * sp.last_move < 0.0 && ds.abs() > 0.05 * length(sp.k).max(length(k)) {
+                    sp.reversals = sp.reversals.saturating_add(1);
+                    if sp.reversals >= 3 {
+                        sp.pinned = true;
+                        continue;
+                    }
+                }
+                if ds != 0.0 {
+                    sp.last_move = ds;
+                }
+            }
             let sp = &mut lam.points[i];
             match to_node {
                 Some(node) => {
@@ -672,13 +732,7 @@ impl<'m> ContactProblem<'m> {
                     .chain(&extra)
                     .any(|o| o.body == sp.body && o.k == sp.k && (o.xi - x).abs() < 0.05);
                 if g < 0.0 && !taken {
-                    extra.push(SkinPoint {
-                        body: sp.body,
-                        k: sp.k,
-                        xi: x,
-                        lambda: [0.0, 0.0],
-                        status: Status::Stick,
-                    });
+                    extra.push(SkinPoint::new(sp.body, sp.k, x, [0.0, 0.0], Status::Stick));
                 }
             }
         }
@@ -816,7 +870,10 @@ impl<'m> ContactProblem<'m> {
                 let enters = if !hysteresis {
                     ln - self.r * g > 0.0
                 } else if ln != 0.0 {
-                    ln + last_force_tol - self.r * g > 0.0
+                    // (not λ − r g: the gap of an active point after a step is the
+                    // linearization's error, and where the force vanishes too, at the edge of a
+                    // region or where the skin lies on the body, r times it decides the set)
+                    ln + last_force_tol > 0.0
                 } else {
                     g < -gap_tol
                 };

@@ -178,11 +178,34 @@ impl SelfContactCheck {
             }
         }
         let els = model.elements();
+        // each element's deformed chord's bounding box: two chords are at least as far apart
+        // as their boxes (the larger of the gaps along x and along y), which rejects most
+        // pairs without the segment distance
+        let boxes: Vec<[f64; 4]> = els
+            .iter()
+            .map(|e| {
+                let (p, q) = (pos(e.nodes[0]), pos(e.nodes[1]));
+                [
+                    p[0].min(q[0]),
+                    p[0].max(q[0]),
+                    p[1].min(q[1]),
+                    p[1].max(q[1]),
+                ]
+            })
+            .collect();
         let mut worst: Option<(f64, SelfContact)> = None;
         for &(a, b) in &self.pairs {
+            let allowed = self.half[a] + self.half[b];
+            let (ba, bb) = (&boxes[a], &boxes[b]);
+            let apart = (bb[0] - ba[1])
+                .max(ba[0] - bb[1])
+                .max(bb[2] - ba[3])
+                .max(ba[2] - bb[3]);
+            if apart >= allowed {
+                continue;
+            }
             let [a0, a1] = els[a].nodes;
             let [b0, b1] = els[b].nodes;
-            let allowed = self.half[a] + self.half[b];
             let d = segment_distance(pos(a0), pos(a1), pos(b0), pos(b1));
             if d < allowed {
                 let depth = allowed - d;

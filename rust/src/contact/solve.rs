@@ -219,6 +219,8 @@ pub struct ContactProblem<'m> {
     pub(super) free_slot: Vec<Option<usize>>,
     /// the contact-stiffness scale r of the active-set tests [N/m]
     pub(super) r: f64,
+    /// the reference stiffness of a free body's pose rows in the dense solve [N/m]
+    pub(super) r_pose: f64,
     /// members touching each other end the path (None: not checked)
     self_check: Option<SelfContactCheck>,
     /// fixed dofs that move with the travel: (dof, value per unit travel)
@@ -273,7 +275,21 @@ impl<'m> ContactProblem<'m> {
             .iter()
             .map(|se| SkinKinematics::new(model, se))
             .collect();
-        let r = model
+        // The softest skin element's bending stiffness 12 EI / L³. Not the stiffest element
+        // of the model: a joint model's rigid zones (short elements 1e3 times stiffer) make
+        // that 1e5 times larger, and r times the gap error of a Newton iterate (1e-9 m) then
+        // outweighs the contact forces in the active-set test, which cycles.
+        let els = model.elements();
+        let r = surface
+            .elements
+            .iter()
+            .map(|se| {
+                let e = &els[se.element];
+                12.0 * e.section.ei / e.geometry.l0.powi(3)
+            })
+            .fold(f64::INFINITY, f64::min);
+        // the floor of the free bodies' pose rows in the dense solve: the stiffest element
+        let r_pose = model
             .elements()
             .iter()
             .map(|e| 12.0 * e.section.ei / e.geometry.l0.powi(3))
@@ -285,6 +301,7 @@ impl<'m> ContactProblem<'m> {
             bodies,
             free_slot,
             r,
+            r_pose,
             self_check: None,
             prescribed: Vec::new(),
             start: None,
@@ -469,6 +486,10 @@ impl<'m> ContactProblem<'m> {
     ) -> std::result::Result<Converged, StepFailure> {
         const MAX_ROUNDS: usize = 20;
         lam.points.retain(|p| p.lambda[0] > 0.0);
+        for p in lam.points.iter_mut() {
+            p.reversals = 0;
+            p.last_move = 0.0;
+        }
         let skin_tol = self.skin_tol(ctl);
         let mut iterations = 0;
         for _ in 0..MAX_ROUNDS {
@@ -507,13 +528,9 @@ impl<'m> ContactProblem<'m> {
                     .min_by(|a, b| (a.xi - xi).abs().total_cmp(&(b.xi - xi).abs()));
                 match nearest {
                     Some(sp) if (sp.xi - xi).abs() < 0.15 => sp.xi = 0.5 * (sp.xi + xi),
-                    _ => lam.points.push(SkinPoint {
-                        body,
-                        k,
-                        xi,
-                        lambda: [0.0, 0.0],
-                        status: Status::Stick,
-                    }),
+                    _ => lam
+                        .points
+                        .push(SkinPoint::new(body, k, xi, [0.0, 0.0], Status::Stick)),
                 }
             }
         }
@@ -631,6 +648,8 @@ impl<'m> ContactProblem<'m> {
             Err(e) => return fail(self.step_error(e, 0.0, 0.0, 0.0), path),
         }
         let mut t = 0.0;
+        // the converged state before the last one (travel, state, poses): the predictor's
+        let mut previous: Option<(f64, Vec<f64>, Vec<Pose>)> = None;
         let mut h = step0;
         let mut station = 1usize;
         while station <= ctl.steps && step0 > 0.0 {
@@ -649,9 +668,27 @@ impl<'m> ContactProblem<'m> {
             } else {
                 t + h
             };
+            // secant predictor: the last step's change, scaled to this one (the first
+            // iterate then starts near the path instead of with the body a whole step deep
+            // in the skin). Not with free bodies: a frictionless one is in neutral
+            // equilibrium along the skin until it carries force, and its extrapolated pose
+            // sends the first iterates astray
             let mut trial = state.clone();
+            let mut free_poses = poses.clone();
+            if let (Some((t_prev, prev_state, prev_poses)), 0) = (&previous, self.n_free_bodies()) {
+                let w = (t_new - t) / (t - t_prev);
+                for (x, (&a, &b)) in trial.iter_mut().zip(state.iter().zip(prev_state)) {
+                    *x += w * (a - b);
+                }
+                for (p, (a, b)) in free_poses.iter_mut().zip(poses.iter().zip(prev_poses)) {
+                    p.x += w * (a.x - b.x);
+                    p.y += w * (a.y - b.y);
+                    p.angle += w * (a.angle - b.angle);
+                }
+                model.complete_state(&mut trial);
+            }
             self.apply_prescribed(&mut trial, &start, t_new);
-            let mut trial_poses = self.poses_at(t_new, &poses);
+            let mut trial_poses = self.poses_at(t_new, &free_poses);
             let saved = lam.clone();
             let reference = Reference {
                 state: &state,
@@ -695,13 +732,15 @@ impl<'m> ContactProblem<'m> {
                     path.n_iterations += its;
                     record(&mut path, t_new, &trial, &trial_poses, c);
                     path.final_multipliers = lam.to_table();
-                    state = trial;
+                    previous = Some((t, std::mem::replace(&mut state, trial), poses.clone()));
                     poses = trial_poses;
                     if t_new == target {
                         station += 1;
                     }
                     t = t_new;
-                    if its <= 4 {
+                    // an easy step (a quarter of the iteration limit) grows the next one back
+                    // toward the nominal step
+                    if its <= (ctl.newton.max_iter / 4).max(4) {
                         h = (h * 1.5).min(step0);
                     }
                 }
