@@ -790,6 +790,25 @@ impl<'m> ContactProblem<'m> {
                     min_gaps[body] = min_gaps[body].min(g);
                     return;
                 }
+                // Open and carrying no force, it cannot enter the contact set this iteration
+                // (that needs g < 0): its gap's derivatives are not needed (a free body's
+                // candidates may enter open, when the body touches nothing yet)
+                if g > 0.0 && self.free_slot[body].is_none() {
+                    min_gaps[body] = min_gaps[body].min(g);
+                    let mut gap = Scalar::zero();
+                    gap.v = g;
+                    list.push(Candidate {
+                        body,
+                        site,
+                        k,
+                        xi,
+                        gap,
+                        slip: None,
+                        free: self.element_free(k),
+                        pose_dof: None,
+                    });
+                    return;
+                }
             }
             let project = match site {
                 Site::Point(i) => self.projected(&lam.points[i]),
