@@ -670,15 +670,12 @@ impl<'m> ContactProblem<'m> {
             };
             // secant predictor: the last step's change, scaled to this one (the first
             // iterate then starts near the path instead of with the body a whole step deep
-            // in the skin). Frictionless and without free bodies only: a free frictionless
-            // body is in neutral equilibrium along the skin until it carries force (its
-            // extrapolated pose sends the first iterates astray), and with friction the
-            // extrapolated slip of a large step sets off stick/slip changes that cut it
+            // in the skin). Not with free bodies: a frictionless one is in neutral
+            // equilibrium along the skin until it carries force, and its extrapolated pose
+            // sends the first iterates astray
             let mut trial = state.clone();
             let mut free_poses = poses.clone();
-            let predict =
-                self.n_free_bodies() == 0 && self.bodies.iter().all(|mb| mb.body.friction == 0.0);
-            if let (Some((t_prev, prev_state, prev_poses)), true) = (&previous, predict) {
+            if let (Some((t_prev, prev_state, prev_poses)), 0) = (&previous, self.n_free_bodies()) {
                 let w = (t_new - t) / (t - t_prev);
                 for (x, (&a, &b)) in trial.iter_mut().zip(state.iter().zip(prev_state)) {
                     *x += w * (a - b);
