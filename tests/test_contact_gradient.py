@@ -150,7 +150,7 @@ def test_joint_model_press_force_gradient():
     from finray_rs.joint_design import joint_fields
 
     names = ["rigid_zones", "rigid_factor", "shear_factor"]
-    opts = dict(n_crossbeams=3, elems_per_segment=4)
+    opts = dict(n_crossbeams=3, elems_per_segment=4, rigid_zones=0.4)
     x0 = {"rigid_zones": 0.4, "rigid_factor": 1e3, "shear_factor": 5.0 / 6.0}
     finger, (dx, dea, dei, dga) = joint_fields(names, **opts)
     height = 0.0288  # between C1 and C2 of the k = 3 finger

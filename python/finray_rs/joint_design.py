@@ -30,14 +30,14 @@ import numpy as np
 
 from . import _core
 from .errors import ModelError
-from .joints import JointFinRay
+from .joints import DEFAULT_RIGID_ZONES, JointFinRay
 
 __all__ = ["JOINT_VARIABLES", "joint_fields", "evaluate_joint_design"]
 
 #: the joint model's parameters that can be design variables
 JOINT_VARIABLES = ("rigid_zones", "tip_zone", "rigid_factor", "shear_factor")
 
-_DEFAULTS = {"rigid_zones": 0.4, "rigid_factor": 1e3, "shear_factor": 5.0 / 6.0}
+_DEFAULTS = {"rigid_zones": DEFAULT_RIGID_ZONES, "rigid_factor": 1e3, "shear_factor": 5.0 / 6.0}
 
 
 def _arrays(j: JointFinRay):
