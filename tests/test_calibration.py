@@ -93,3 +93,18 @@ def test_bad_calibration_input_is_named(test_rig, kwargs, message):
         calibrate(frames, test_rig, args.pop("unknowns"), finger=MESH, **args)
     with pytest.raises(ModelError, match="prescribed motion"):
         PushTest(Circle(0.01, x=-0.0105, y=0.0288, free=True))
+
+
+def test_the_joint_models_rigid_zones_are_calibrated_with_the_modulus(test_rig):
+    # the joint model's contact converges: frames of a JointFinRay with zeta = 0.5 and
+    # E = 22 MPa give both back from another start (zeta enters the stiffness in another way
+    # than E: the markers see where the finger bends)
+    frames = simulate(fr.JointFinRay(rigid_zones=0.5, E=2.2e7, **MESH), test_rig, TRAVELS)
+    fit = calibrate(frames, test_rig, ["E", "rigid_zones"], guess={"E": 2e7, "rigid_zones": 0.3}, model="joint",
+                    finger=MESH)
+    assert fit.values["E"] == pytest.approx(2.2e7, rel=1e-6)
+    assert fit.values["rigid_zones"] == pytest.approx(0.5, rel=1e-6)
+    for name, truth in (("E", 2.2e7), ("rigid_zones", 0.5)):
+        lo, hi = fit.intervals[name]
+        assert lo < truth < hi
+    assert fit.chi2 < 1e-10

@@ -282,8 +282,9 @@ def _from_scene(args: Namespace) -> dict:
         raise SceneError(f"{args.scene}: a grasp takes one [finger] (mirrored), got {len(scene.fingers)}")
     spec, g = scene.fingers[0], scene.grasp
     if spec.model == "joint":
-        raise SceneError(f"{args.scene}: finger.model = \"joint\": the grasp runs on the paper model (contact on "
-                         "the joint model does not converge yet, docs/contact.md)")
+        raise SceneError(f"{args.scene}: finger.model = \"joint\": `finray grasp` runs the paper model (the joint "
+                         "model's grasp is not in the command yet: use finray_rs.grasp.Gripper(JointFinRay(...)) "
+                         "from Python)")
     args.radius, args.at, args.mu = 1e3 * g.radius, g.at_node, g.friction
     args.travel, args.steps, args.max_pull, args.weight = 1e3 * g.travel, g.steps, g.max_pull, g.weight
     args.opening = None if g.opening is None else 1e3 * g.opening
