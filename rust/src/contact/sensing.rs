@@ -894,7 +894,7 @@ struct Gap {
 
 /// The pseudo-inverse of a symmetric positive semi-definite matrix (eigenvalues below 1e-12
 /// of the largest dropped: nearly redundant contact points share their force).
-fn pseudo_inverse(s: &DMatrix<f64>) -> DMatrix<f64> {
+pub(crate) fn pseudo_inverse(s: &DMatrix<f64>) -> DMatrix<f64> {
     let n = s.nrows();
     if n == 0 {
         return DMatrix::zeros(0, 0);

@@ -52,14 +52,14 @@
 //! only. [`PressForceSensitivity::active`] lets a caller compare the active sets of nearby
 //! designs.
 
-use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use nalgebra::{DMatrix, DVector};
 
 use super::actions::residual_design_derivatives;
 use super::DesignField;
 use crate::assembly::{assemble_with_floor, NO_SLOT};
 use crate::contact::dual::D2;
 use crate::contact::measure::{measure, to_body};
-use crate::contact::sensing::{Scene, SensedState, SensingOptions, Unknown, Work};
+use crate::contact::sensing::{pseudo_inverse, Scene, SensedState, SensingOptions, Unknown, Work};
 use crate::contact::shapes::{Body, Pose, Shape};
 use crate::contact::skin::{SkinElement, Surface};
 use crate::contact::solve::{Motion, MovingBody};
@@ -256,25 +256,6 @@ fn eliminate_xi(d: &D2<NV>, slides: bool) -> PointGap {
         }
     }
     out
-}
-
-/// The pseudo-inverse of a symmetric positive semi-definite matrix (eigenvalues below 1e-12
-/// of the largest dropped), as in the force-sensing sensitivities.
-fn pseudo_inverse(s: &DMatrix<f64>) -> DMatrix<f64> {
-    let n = s.nrows();
-    if n == 0 {
-        return DMatrix::zeros(0, 0);
-    }
-    let eig = SymmetricEigen::new(s.clone());
-    let emax = eig.eigenvalues.iter().fold(0.0f64, |x, v| x.max(v.abs()));
-    let mut inv = DMatrix::zeros(n, n);
-    for (k, &ev) in eig.eigenvalues.iter().enumerate() {
-        if ev > 1e-12 * emax {
-            let v = eig.eigenvectors.column(k);
-            inv += (v * v.transpose()) / ev;
-        }
-    }
-    inv
 }
 
 /// The active points of a converged state (one body).
