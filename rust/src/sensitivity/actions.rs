@@ -71,37 +71,14 @@ pub fn residual_design_derivatives(
     fields: &[DesignField],
 ) -> Vec<Vec<f64>> {
     let mut out = vec![vec![0.0; model.n_dofs()]; fields.len()];
-    let x = model.nodes();
     for (group, outs) in fields.chunks(LANES).zip(out.chunks_mut(LANES)) {
         for (k, el) in model.elements().iter().enumerate() {
             if !group.iter().any(|f| f.touches(k, el.nodes)) {
                 continue;
             }
             let [a, b] = el.nodes;
-            let lane = |g: &dyn Fn(&DesignField) -> f64| -> [f64; LANES] {
-                std::array::from_fn(|i| group.get(i).map_or(0.0, g))
-            };
-            let coord = |n: usize, c: usize| VD {
-                re: x[n][c],
-                d: lane(&|f| f.dx[n][c]),
-            };
-            let x1 = [coord(a, 0), coord(a, 1)];
-            let x2 = [coord(b, 0), coord(b, 1)];
-            let ea = VD {
-                re: el.section.ea,
-                d: lane(&|f| f.dea[k]),
-            };
-            let ei = VD {
-                re: el.section.ei,
-                d: lane(&|f| f.dei[k]),
-            };
-            let gas = VD {
-                re: el.section.gas,
-                d: lane(&|f| f.dga[k]),
-            };
             let dofs = [3 * a, 3 * a + 1, 3 * a + 2, 3 * b, 3 * b + 1, 3 * b + 2];
-            let p: [VD<LANES>; 6] = std::array::from_fn(|i| VD::constant(state[dofs[i]]));
-            let q = internal_force(x1, x2, ea, ei, gas, el.releases, &p);
+            let q = element_design_force(model, state, group, k);
             for (i, o) in outs.iter_mut().enumerate() {
                 for (j, &g) in dofs.iter().enumerate() {
                     o[g] += q[j].d[i];
@@ -110,6 +87,43 @@ pub fn residual_design_derivatives(
         }
     }
     out
+}
+
+/// Element `k`'s internal force at `state` with, per lane, its derivative along one field of
+/// `group` (at most LANES fields): the one VD evaluation both design products need.
+fn element_design_force(
+    model: &Model,
+    state: &[f64],
+    group: &[DesignField],
+    k: usize,
+) -> [VD<LANES>; 6] {
+    let x = model.nodes();
+    let el = &model.elements()[k];
+    let [a, b] = el.nodes;
+    let lane = |g: &dyn Fn(&DesignField) -> f64| -> [f64; LANES] {
+        std::array::from_fn(|i| group.get(i).map_or(0.0, g))
+    };
+    let coord = |n: usize, c: usize| VD {
+        re: x[n][c],
+        d: lane(&|f| f.dx[n][c]),
+    };
+    let x1 = [coord(a, 0), coord(a, 1)];
+    let x2 = [coord(b, 0), coord(b, 1)];
+    let ea = VD {
+        re: el.section.ea,
+        d: lane(&|f| f.dea[k]),
+    };
+    let ei = VD {
+        re: el.section.ei,
+        d: lane(&|f| f.dei[k]),
+    };
+    let gas = VD {
+        re: el.section.gas,
+        d: lane(&|f| f.dga[k]),
+    };
+    let dofs = [3 * a, 3 * a + 1, 3 * a + 2, 3 * b, 3 * b + 1, 3 * b + 2];
+    let p: [VD<LANES>; 6] = std::array::from_fn(|i| VD::constant(state[dofs[i]]));
+    internal_force(x1, x2, ea, ei, gas, el.releases, &p)
 }
 
 /// ψᵀ ∂R/∂p at `state` for every field of `fields`, `psi` a global vector (3n; only its free
@@ -123,7 +137,6 @@ pub fn adjoint_design_products(
     psi: &[f64],
 ) -> Vec<f64> {
     let mut out = vec![0.0; fields.len()];
-    let x = model.nodes();
     for (group, outs) in fields.chunks(LANES).zip(out.chunks_mut(LANES)) {
         for (k, el) in model.elements().iter().enumerate() {
             let [a, b] = el.nodes;
@@ -132,29 +145,7 @@ pub fn adjoint_design_products(
             {
                 continue;
             }
-            let lane = |g: &dyn Fn(&DesignField) -> f64| -> [f64; LANES] {
-                std::array::from_fn(|i| group.get(i).map_or(0.0, g))
-            };
-            let coord = |n: usize, c: usize| VD {
-                re: x[n][c],
-                d: lane(&|f| f.dx[n][c]),
-            };
-            let x1 = [coord(a, 0), coord(a, 1)];
-            let x2 = [coord(b, 0), coord(b, 1)];
-            let ea = VD {
-                re: el.section.ea,
-                d: lane(&|f| f.dea[k]),
-            };
-            let ei = VD {
-                re: el.section.ei,
-                d: lane(&|f| f.dei[k]),
-            };
-            let gas = VD {
-                re: el.section.gas,
-                d: lane(&|f| f.dga[k]),
-            };
-            let p: [VD<LANES>; 6] = std::array::from_fn(|i| VD::constant(state[dofs[i]]));
-            let q = internal_force(x1, x2, ea, ei, gas, el.releases, &p);
+            let q = element_design_force(model, state, group, k);
             for (i, o) in outs.iter_mut().enumerate() {
                 *o += (0..6).map(|j| psi[dofs[j]] * q[j].d[i]).sum::<f64>();
             }
