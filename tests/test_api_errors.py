@@ -57,7 +57,8 @@ _SKIP = {"cli.py", "_stats.py"}
 
 
 def test_every_raise_in_the_package_raises_a_finrayerror():
-    known = {n: c for n, c in vars(fr_errors).items() if inspect.isclass(c)}
+    # the errors module's classes and those the package exports (e.g. SelfContactError)
+    known = {n: c for n, c in {**vars(fr_errors), **vars(fr)}.items() if inspect.isclass(c)}
     bad = []
     for path in sorted(PKG.glob("*.py")):
         if path.name in _SKIP or path.name.startswith("contact"):

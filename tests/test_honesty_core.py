@@ -216,12 +216,20 @@ def test_max_allowable_force_reports_no_critical_point_off_the_primary_path():
 
 
 def test_a_failure_says_what_was_seen_and_suggests_units_for_a_millimetre_finger():
-    # was: "most likely beyond a limit point" for a finger given in millimetres
+    # was: "most likely beyond a limit point" for a finger given in millimetres. Built, such
+    # a finger draws a UnitsWarning; its path folds through itself, which FinRay.solve says
+    # (with the units hint) instead of returning the folded states
+    from finray_rs import SelfContactError, UnitsWarning
+
+    with pytest.warns(UnitsWarning, match="millimetres"):
+        f = FinRay(height=72, width=40)
+    with pytest.raises(SelfContactError) as e:
+        f.solve(2, 5.0)
+    assert "millimetres" in str(e.value)
+    # a load-control failure on it (here: cutting forbidden) says what was seen
     with pytest.raises(ConvergenceError) as e:
-        FinRay(height=72, width=40).solve(2, 5.0)
+        f.model.solve(f.point_load(2, 5.0), increments=1, adaptive=False)
     msg = str(e.value)
-    assert "Relative residuals of the last attempt" in msg
-    assert "no sign of a limit point" in msg
     assert "millimetres" in msg
     assert "has 0 negative tangent eigenvalue" in msg
 
@@ -454,19 +462,45 @@ def test_arc_length_at_slenderness_1e14_to_1e16_reaches_its_target_on_the_elasti
     (ref,) = numpy_load_path(ref_model, F, [0.25, 0.5, 0.75, 1.0])[-1:]
     for ratio in (1e14, 1e15, 1e16):
         m = cantilever(n=n, EA=ratio)
-        try:
-            sol = m.solve_arclength(F, max_load_factor=1.0, max_steps=200)
-        except (CriticalPointError, ConvergenceError) as exc:
-            # 1e16: the smallest eigenvalue (~EI/(nL³)) is below the factorization's
-            # round-off eps·EA/L0 ~ 10, so the negative-pivot count is noise and a
-            # "critical point" shows that cannot be located: the trace ends there, named,
-            # with the path before it honest
-            assert ratio >= 1e16, (ratio, str(exc))
-            assert honesty.check_exception(m, exc, F, kind="arclength", tol=1e-8) == []
-            continue
+        # 1e16 raised: the bending pivots (EI/(EA·L²) ~ 1e-16 of the axial ones) were
+        # below float64's resolution. Such a tangent is now factorized in double-double
+        sol = m.solve_arclength(F, max_load_factor=1.0, max_steps=200)
+        assert sol.extended_precision or ratio < 1e16, ratio
         assert sol.stop_reason == "max_load_factor" and sol.load_factors[-1] == pytest.approx(1.0)
         assert len(sol.load_factors) - 1 <= 200
         assert honesty.check_solution(m, sol, F, kind="arclength", tol=1e-8,
                                       max_load_factor=1.0) == []
         err = np.max(np.abs(sol.states[-1] - ref))
         assert err <= 2 * P / 1e8, (ratio, err)  # twice the reference's axial strain
+
+
+# ---------------------------------------------------------------------------------------
+# item 11: a cut step behaves like a fresh solve of the same load
+# ---------------------------------------------------------------------------------------
+
+
+def test_a_huge_tip_load_is_cut_down_to_steps_newton_can_take():
+    # was: at PL²/EI = 1e6 the first step was cut to 1e-6 of the total load (1.53 N,
+    # PL²/EI = 1.5) and failed there: from the straight cantilever one Newton step of that
+    # load ends on an unstable looped equilibrium (1 negative eigenvalue), which a fresh
+    # solve of 1.53 N rejects and cuts the same way, but min_step (a fraction of the total
+    # load) forbade the cut. The smallest step is now measured against the load whose
+    # linear response is the model's size (here ~3e-6 of the total).
+    n, P = 32, 1e6
+    m = cantilever(n)
+    F = np.zeros((n + 1, 3))
+    F[-1, 1] = -P
+    sol = m.solve(F, increments=10)
+    assert sol.load_factors[-1] == 1.0
+    assert np.all(sol.negative_eigenvalues == 0)
+    # the first accepted state is what a fresh solve of its load gives
+    lam1 = sol.load_factors[1]
+    fresh = m.solve(lam1 * F, increments=1)
+    np.testing.assert_allclose(fresh.states[-1], sol.states[1], rtol=0, atol=1e-9)
+    # the final state against numpy's Newton on the dense tangent along the same load factors
+    ref = numpy_load_path(m, F, list(sol.load_factors[1:]))
+    assert np.max(np.abs(sol.states[-1] - ref[-1])) <= 1e-8
+    # the rod hangs straight down from a short bent root and stretches by P/EA = 100
+    # (EA = 1e4): the tip at w ≈ −(L + PL/EA) = −101 L, u ≈ −L
+    assert sol.states[-1][-1, 1] == pytest.approx(-101.0, rel=1e-3)
+    assert sol.states[-1][-1, 0] == pytest.approx(-1.0, abs=0.05)

@@ -245,8 +245,12 @@ def test_max_allowable_force_over_the_design_study_is_consistent_with_load_contr
 
             below = f.solve(i, (1 - 1e-6) * r.force)
             assert below.stable and first_self_contact(f, below.states[-1:]) is None
-            above = f.solve(i, (1 + 1e-6) * r.force)
+            above = f.model.solve(f.point_load(i, (1 + 1e-6) * r.force))
             assert first_self_contact(f, above.states[-1:]) is not None
+            # and FinRay.solve does not return that state: it raises, keeping the path before
+            with pytest.raises(fr.SelfContactError) as err:
+                f.solve(i, (1 + 1e-6) * r.force)
+            assert first_self_contact(f, err.value.solution.states) is None
             continue
         assert r.kind in ("limit", "bifurcation") and r.force > 0
         assert f.solve(i, 0.98 * r.force).stable

@@ -22,6 +22,7 @@ from .errors import (
     OptionsError,
     PoorFitError,
     PoorFitWarning,
+    UnitsWarning,
     SceneError,
     WorkLimitError,
 )
@@ -61,6 +62,7 @@ __all__ = [
     "NumericalRangeError",
     "PoorFitError",
     "PoorFitWarning",
+    "UnitsWarning",
     "GeometryError",
     "OptionsError",
     "MechanismError",

@@ -54,6 +54,11 @@ class FinRayWarning(UserWarning):
     """Base class of the warnings finray_rs issues."""
 
 
+class UnitsWarning(FinRayWarning):
+    """A geometry far larger than a gripper finger (metres expected: a finger given in
+    millimetres is 1000 times too large and bends like a 72 m tower)."""
+
+
 class ModelError(FinRayError, ValueError):
     """Invalid model or load data: NaN/inf, zero-length element, E/A/I <= 0, an index out of
     range, a repeated element, an array of the wrong shape, a value of the wrong type. The

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Mapping, Union
 
 import numpy as np
 
 from . import _core
 from ._validate import MAX_MESH_ELEMENTS, integer, number
-from .errors import ModelError
+from .errors import ModelError, UnitsWarning
 from .model import Model
 from .solution import Solution
 
@@ -38,6 +39,20 @@ def _member_params(name: str, value: MemberValue, default: float) -> dict:
         return {f"{name}_{k}": number(f"{name}[{k!r}]", value.get(k, default), error=ModelError) for k in _MEMBER_KEYS}
     v = number(name, value, error=ModelError)
     return {f"{name}_{k}": v for k in _MEMBER_KEYS}
+
+
+#: A finger taller or wider than this [m] draws a :class:`UnitsWarning`.
+LARGEST_FINGER = 2.0
+
+
+def warn_if_not_metres(height: float, width: float) -> None:
+    """Warn (:class:`UnitsWarning`) when a finger of ``height`` x ``width`` [m] is larger
+    than :data:`LARGEST_FINGER`: most likely given in millimetres."""
+    if max(abs(height), abs(width)) > LARGEST_FINGER:
+        warnings.warn(
+            f"the finger is {height:.4g} m tall and {width:.4g} m wide: finray_rs works in SI "
+            "units (m, N, Pa); a geometry given in millimetres is 1000 times too large",
+            UnitsWarning, stacklevel=3)
 
 
 class FinRay:
@@ -121,6 +136,7 @@ class FinRay:
             **_member_params("h", h, 0.001),
         }
         mesh = _core.build_finray(params)
+        warn_if_not_metres(params["height"], float(mesh["width"]))
         self.height = float(height)
         self.width = float(mesh["width"])
         self.top_angle = float(mesh["top_angle"])
@@ -172,8 +188,15 @@ class FinRay:
 
         ``node`` is the paper's "node i": 1..k the rib junctions C1..Ck counted from the base,
         0 the clamped C0, k + 1 the tip T (mesh index: :meth:`node`). ``force``: a magnitude
-        F [N] applied along +x (toward the back side), or a vector (fx, fy) [N]."""
-        return self.model.solve(self.point_load(node, force), **options)
+        F [N] applied along +x (toward the back side), or a vector (fx, fy) [N].
+
+        Raises :class:`~finray_rs.selfcontact.SelfContactError` (``.solution``: the states
+        before it) when the path reaches a self-contact: two members touching, or a skin
+        below the base."""
+        from .selfcontact import stop_at_self_contact
+
+        loads = self.point_load(node, force)
+        return stop_at_self_contact(self, self.model.solve(loads, **options), loads)
 
     def plot(self, solution=None, **options):
         """Draw the finger (and a solution's deformed state): :func:`finray_rs.plot_frame.plot`."""
@@ -217,8 +240,12 @@ class FinRay:
         each result equals ``self.solve(node, force)`` bit for bit. Options as
         :func:`finray_rs.batch.solve_load_cases`. Returns [Solution]."""
         from .batch import solve_load_cases
+        from .selfcontact import stop_many_at_self_contact
 
-        return solve_load_cases(self.model, [self.point_load(i, f) for i, f in cases], **options)
+        loads = [self.point_load(i, f) for i, f in cases]
+        keep = bool(options.get("return_exceptions", False))
+        results = solve_load_cases(self.model, loads, **{**options, "return_exceptions": True})
+        return stop_many_at_self_contact(self, results, loads, keep)
 
     def __repr__(self) -> str:
         return (

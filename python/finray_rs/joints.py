@@ -284,15 +284,22 @@ class JointFinRay:
 
     def solve(self, node: int, force, **options) -> Solution:
         """Equilibrium under ``force`` [N] at contact junction ``node`` (see Model.solve)."""
-        return self.model.solve(self.point_load(node, force), **options)
+        from .selfcontact import stop_at_self_contact
+
+        loads = self.point_load(node, force)
+        return stop_at_self_contact(self, self.model.solve(loads, **options), loads)
 
     def solve_many(self, cases, **options) -> list:
         """Solve many ``(node, force)`` cases (force [N] at contact junction Ci) in parallel;
         each result equals ``self.solve(node, force)`` bit for bit. Options as
         :func:`finray_rs.batch.solve_load_cases`. Returns [Solution]."""
         from .batch import solve_load_cases
+        from .selfcontact import stop_many_at_self_contact
 
-        return solve_load_cases(self.model, [self.point_load(i, f) for i, f in cases], **options)
+        loads = [self.point_load(i, f) for i, f in cases]
+        keep = bool(options.get("return_exceptions", False))
+        results = solve_load_cases(self.model, loads, **{**options, "return_exceptions": True})
+        return stop_many_at_self_contact(self, results, loads, keep)
 
     def max_allowable_force(self, i: int, **options):
         """Maximum allowable force [N] at contact junction Ci: the first critical point (or

@@ -229,7 +229,10 @@ class Model:
             tol_disp: the next Newton correction (translations / model size, rotations in
                 rad) must be below this too.
             max_iter: Newton iterations per step before the step counts as failed.
-            min_step: smallest step, fraction of the total load.
+            min_step: smallest step, fraction of the total load, or of the load that
+                moves the undeformed structure by its own size in a linear analysis
+                when that is smaller (so a huge load, e.g. PL²/EI = 1e6, is cut down to
+                steps Newton can take instead of failing at 1e-6 of it).
             max_jump: a converged step that moved more than this multiple of its tangent
                 predictor is rejected and cut (guards against jumping across a limit point).
 

@@ -22,7 +22,7 @@ from . import _core
 from .errors import FinrayError, ModelError
 from .model import Model
 
-__all__ = ["SelfContact", "SelfContactError", "first_self_contact", "member_thickness"]
+__all__ = ["SelfContact", "SelfContactError", "first_self_contact", "member_thickness", "stop_at_self_contact"]
 
 
 class SelfContact(NamedTuple):
@@ -90,3 +90,60 @@ def first_self_contact(model_or_finger, states, *, thickness=None, base: float |
         return None
     k, kind, a, b, node, dist, allowed = hit
     return SelfContact(int(k), kind, (int(a), int(b)), int(node), float(dist), float(allowed))
+
+
+def _prefix(model: Model, sol, loads: np.ndarray, k: int):
+    """``sol`` (a load-control Solution) cut to its first ``k`` states, with the reactions
+    of state k − 1 (internal force minus the applied load at the fixed dofs)."""
+    import dataclasses
+
+    state = sol.states[k - 1]
+    fixed = model.fixed
+    reactions = np.where(fixed, model.internal_force(state) - sol.load_factors[k - 1] * loads, 0.0)
+    cut = {f: getattr(sol, f)[:k] for f in ("load_factors", "states", "iterations", "residuals",
+                                             "negative_eigenvalues")}
+    if sol.residual_bounds is not None:
+        cut["residual_bounds"] = sol.residual_bounds[:k]
+    return dataclasses.replace(sol, **cut, reactions=reactions, converged=False)
+
+
+def stop_at_self_contact(finger, sol, loads):
+    """Return ``sol`` (a load-control Solution of ``finger`` under ``loads`` (n, 3)) if none
+    of its states is in self-contact; otherwise raise :class:`SelfContactError` whose
+    ``solution`` keeps the states before the first one that touches (the loads beyond it
+    would press two members, or a member and the base, into each other: not physical)."""
+    hit = first_self_contact(finger, sol.states)
+    if hit is None:
+        return sol
+    model = _model(finger)
+    loads = np.asarray(loads, float)
+    lam = float(sol.load_factors[hit.state])
+    msg = (f"self-contact at {lam:.4g} of the load (state {hit.state}): {hit.describe()}; the "
+           "finger would fold through itself, so the states from there on are not returned "
+           "(member-to-member contact is not a constraint of load control: a contact solve "
+           "with a body, or max_allowable_force, reports the self-contact load)")
+    from .finray import LARGEST_FINGER
+
+    size = float(np.ptp(model.nodes, axis=0).max())
+    if size > LARGEST_FINGER:
+        msg += (f". Note: the finger is {size:.3g} m across; finray_rs works in SI units (m, N, "
+                "Pa): a geometry given in millimetres is 1000 times too large")
+    prefix = _prefix(model, sol, loads, hit.state) if hit.state > 0 else None
+    raise SelfContactError(msg, hit, prefix)
+
+
+def stop_many_at_self_contact(finger, results, loads_list, return_exceptions: bool):
+    """:func:`stop_at_self_contact` on each result of a batch (exceptions stay as they are):
+    the first failure raised, or put in its case's place with ``return_exceptions``."""
+    out: list = []
+    for res, loads in zip(results, loads_list):
+        err = res if isinstance(res, BaseException) else None
+        if err is None:
+            try:
+                res = stop_at_self_contact(finger, res, loads)
+            except SelfContactError as hit:
+                err = res = hit
+        if err is not None and not return_exceptions:
+            raise err
+        out.append(res)
+    return out

@@ -343,9 +343,9 @@ def max_allowable_force(
         max_steps=max_steps,
         **options,
     )
-    hit = _self_contact_before(finray, sol)
+    hit, hi = _self_contact_before(finray, sol)
     if hit is not None:
-        lam, state = _bisect_self_contact(finray, i, ref, sol, hit.state)
+        lam, state = _bisect_self_contact(finray, i, ref, sol, hit.state, hi)
         uw = np.array(state[node, :2])
         return MaxAllowableForce(lam * ref, "self-contact", node, uw, float(np.hypot(*uw)), None, sol, hit)
     if not sol.critical_points:
@@ -356,28 +356,40 @@ def max_allowable_force(
 
 
 def _self_contact_before(finray, sol):
-    """The first self-contact on the traced path before its first critical point, or None.
-    Before the first critical point the load factor rises along the path."""
+    """The first self-contact on the traced path before its first critical point, or None;
+    returned with the load factor that bounds it from above (the first touching state's, or
+    the critical point's when both lie in the same step). Before the first critical point
+    the load factor rises along the path."""
     from .selfcontact import first_self_contact
 
     hit = first_self_contact(finray, sol.states)
     if hit is None or hit.state == 0:
-        return hit
-    if sol.critical_points and sol.load_factors[hit.state] > sol.critical_points[0].load_factor:
-        return None
+        return hit, None if hit is None else float(sol.load_factors[0])
+    cp = sol.critical_points[0] if sol.critical_points else None
+    if cp is not None and cp.step == hit.state - 1:
+        # the step that reaches the first touching state also passes the critical point:
+        # the members touch first if they already touch at the critical point (e.g. the
+        # -10° design at C3: touching at ~4.9 N, limit 5.13 N in the same arc-length step)
+        if first_self_contact(finray, cp.state[None]) is None:
+            return None, None
+        return hit, float(cp.load_factor)
+    if cp is not None and sol.load_factors[hit.state] > cp.load_factor:
+        return None, None
     if np.any(np.diff(sol.load_factors[: hit.state + 1]) <= 0):
-        return None  # past a turning point already: the critical point comes first
+        return None, None  # past a turning point already: the critical point comes first
     if np.any(np.asarray(sol.negative_eigenvalues[: hit.state + 1]) != 0):
-        return None  # the tangent lost definiteness first
-    return hit
+        return None, None  # the tangent lost definiteness first
+    return hit, float(sol.load_factors[hit.state])
 
 
-def _bisect_self_contact(finray, i, ref, sol, k, rtol=1e-8):
-    """The largest load factor in (λ_{k-1}, λ_k] whose equilibrium (load control from the
+def _bisect_self_contact(finray, i, ref, sol, k, hi, rtol=1e-8):
+    """The largest load factor in (λ_{k-1}, hi] whose equilibrium (load control from the
     unloaded state) has no self-contact, by bisection; returns (λ, state)."""
     from .selfcontact import first_self_contact
 
-    lo, hi = float(sol.load_factors[k - 1]), float(sol.load_factors[k])
+    if k == 0:
+        return 0.0, sol.states[0]  # the unloaded finger already touches itself
+    lo = float(sol.load_factors[k - 1])
     state = sol.states[k - 1]
     loads = finray.point_load(i, ref)
     while hi - lo > rtol * hi:

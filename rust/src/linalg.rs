@@ -29,6 +29,11 @@ use crate::error::{Error, Result};
 /// zero. Legitimately small ratios (slender members: EI/(EA·L²) down to 1e-10) stay far above.
 const SINGULAR_PIVOT_RATIO: f64 = 1e-13;
 
+/// The singular ratio of a double-double factorization is the float64 one times this: its
+/// pivots carry ~32 digits, so a pivot ratio of 1e-16 (a cantilever at EA·L²/EI = 1e16,
+/// whose bending pivots are EI/(EA·L²) of the axial ones) is resolved, not noise.
+const EXTENDED_SINGULAR_SCALE: f64 = 1e-14;
+
 /// The symbolic part, computed once per model.
 #[derive(Debug)]
 pub struct Symbolic {
@@ -271,7 +276,7 @@ impl<'s> Factorization<'s> {
             });
         }
         let l_values = &self.l_values;
-        let inertia = self.inertia(values, |pos| l_values[pos])?;
+        let inertia = self.inertia(values, self.singular_ratio, |pos| l_values[pos])?;
         self.valid = true;
         Ok(inertia)
     }
@@ -281,6 +286,7 @@ impl<'s> Factorization<'s> {
     fn inertia(
         &self,
         values: &[f64],
+        singular_ratio: f64,
         pivot: impl Fn(usize) -> f64,
     ) -> std::result::Result<Inertia, FactorError> {
         let sym = self.symbolic;
@@ -290,7 +296,7 @@ impl<'s> Factorization<'s> {
             let orig = sym.perm_fwd[k];
             let a_kk = values[sym.diag[orig]].abs();
             let ratio = d.abs() / a_kk.max(f64::MIN_POSITIVE);
-            if !d.is_finite() || d == 0.0 || ratio < self.singular_ratio {
+            if !d.is_finite() || d == 0.0 || ratio < singular_ratio {
                 return Err(FactorError::Singular {
                     free_dof: orig,
                     ratio,
@@ -352,7 +358,8 @@ impl<'s> Factorization<'s> {
             });
         }
         let ext = self.extended.as_ref().expect("allocated above");
-        let inertia = self.inertia(hi, |pos| ext.l_values[pos].0)?;
+        let ratio = self.singular_ratio * EXTENDED_SINGULAR_SCALE;
+        let inertia = self.inertia(hi, ratio, |pos| ext.l_values[pos].0)?;
         self.valid = true;
         self.extended_valid = true;
         Ok(inertia)

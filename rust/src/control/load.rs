@@ -19,7 +19,10 @@ pub struct LoadControl {
     pub increments: Option<usize>,
     /// cut failed steps and regrow them; false = fixed steps, first failure is final
     pub adaptive: bool,
-    /// smallest step, as a fraction of the total load
+    /// smallest step, as a fraction of the total load, or of the load that would move the
+    /// undeformed structure by its own size in a linear analysis when that is smaller
+    /// ([`linear_load_unit`]): a huge total load must not end the cutting at a step
+    /// that is still too large for Newton (issue 14 item 11)
     pub min_step: f64,
     /// a step that converged in at most this many iterations lets the next step grow
     pub fast_iterations: usize,
@@ -112,6 +115,27 @@ pub(crate) fn next_target(lambda: f64, step: f64, grid: Option<f64>) -> f64 {
         target = 1.0;
     }
     target
+}
+
+/// The load factor whose linear response `λ K₀⁻¹F` moves the structure by its own size
+/// (weighted max-norm: translations / model size, rotations in rad), capped at 1; `ws` holds
+/// the factorization of the undeformed tangent. The smallest step of load control is measured
+/// in it: at PL²/EI = 1e6 a step of 1e-6 of the total load is still a load of PL²/EI = 1,
+/// where one Newton step from the straight cantilever can end on an unstable looped
+/// equilibrium and must be cut further (a fresh solve of that load cuts it the same way).
+pub(crate) fn linear_load_unit(ws: &mut Workspace, fref: &[f64]) -> f64 {
+    let mut x: Vec<f64> = ws.free_dofs.iter().map(|&g| fref[g]).collect();
+    ws.factor.solve_in_place(&mut x);
+    let norm = x
+        .iter()
+        .zip(&ws.disp_weight)
+        .map(|(v, w)| (v * w).abs())
+        .fold(0.0, f64::max);
+    if norm.is_finite() && norm > 1.0 {
+        1.0 / norm
+    } else {
+        1.0
+    }
 }
 
 fn fail(error: Error, mut path: Path, ws: &Workspace) -> Box<Failure> {
@@ -231,14 +255,20 @@ pub(crate) fn diagnosis(ws: &mut Workspace, state: &[f64]) -> String {
         }
     }
     ws.assembled = false;
+    out + &units_note(ws)
+}
+
+/// A hint for a model far larger than a finger (most likely given in millimetres), or "".
+pub(crate) fn units_note(ws: &Workspace) -> String {
     let size = ws.model.size();
     if size > 10.0 {
-        out += &format!(
+        format!(
             " Note: the model is {size:.3} m across; finray_rs works in SI units (m, N, Pa): \
              a geometry given in millimetres is 1000 times too large."
-        );
+        )
+    } else {
+        String::new()
     }
-    out
 }
 
 /// Solve `F_int(u) = λ F` for λ from 0 to 1 from the undeformed state.
@@ -289,6 +319,7 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
         }
     };
     path.negative_pivots[0] = Some(negative);
+    let min_step = ctl.min_step * linear_load_unit(&mut ws, fref);
 
     let grid = ctl.increments.map(|n| n as f64);
     let max_step = grid.map_or(1.0, |n| 1.0 / n);
@@ -342,7 +373,7 @@ pub fn solve(model: &Model, fref: &[f64], ctl: &LoadControl) -> SolveResult {
                 } else {
                     0.5
                 };
-                if !ctl.adaptive || step * cut < ctl.min_step {
+                if !ctl.adaptive || step * cut < min_step {
                     let error =
                         final_error(&why, ctl, lambda, target, step, negative, &mut ws, &state);
                     return Err(finish_failure(error, path, &mut ws, &state, lambda, fref));
@@ -390,12 +421,14 @@ fn final_error(
             Error::CriticalPoint(format!(
                 "{head} Between these load factors the equilibrium path has a critical point \
                  (a limit point or a bifurcation) or another branch: the state beyond it is not \
-                 returned. Use solve_arclength (and switch_branch) to pass it."
+                 returned. Use solve_arclength (and switch_branch) to pass it.{}",
+                units_note(ws)
             ))
         }
         _ if !ctl.adaptive => Error::Convergence(format!(
             "{head} Adaptive step cutting is off (adaptive=False): use more increments or \
-             adaptive=True."
+             adaptive=True.{}",
+            units_note(ws)
         )),
         _ => Error::Convergence(format!("{head}{}", diagnosis(ws, state))),
     }

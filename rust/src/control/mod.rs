@@ -32,7 +32,7 @@ pub const ROUNDOFF_FACTOR: f64 = 4.0;
 pub const MIN_FLOOR_CAP: f64 = 0.1;
 
 /// Models with fewer free dofs than this are always factorized in float64.
-pub const EXTENDED_MIN_FREE: usize = 3_000;
+pub const EXTENDED_MIN_FREE: usize = 0;
 
 /// A tangent whose 1-norm condition estimate κ₁ (at the first factorization of a solve)
 /// exceeds this over ε is assembled and factorized in double-double from then on
