@@ -514,4 +514,29 @@ mod tests {
         let a = [[f64::NAN, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         assert_eq!(f.factorize(&upper_values(&a)), Err(FactorError::NotFinite));
     }
+
+    #[test]
+    fn double_double_resolves_pivots_below_float64s_singular_ratio() {
+        // [[1, 1], [1, 1 + δ]] ⊕ [1] with δ = ±1e-18 carried in the low part: its second
+        // pivot is δ, 1e-18 of the diagonal. The float64 part alone is singular; the
+        // double-double factorization resolves it and its sign (EA·L²/EI = 1e16 cantilevers
+        // have bending pivots 1e-16 of the axial ones).
+        let p = dense_pattern(3);
+        let sym = Symbolic::new(3, &p).unwrap();
+        let mut f = Factorization::new(&sym);
+        let hi = upper_values(&[[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+        assert!(matches!(
+            f.factorize(&hi),
+            Err(FactorError::Singular { .. })
+        ));
+        for (delta, negative) in [(1e-18, 0), (-1e-18, 1)] {
+            let lo = upper_values(&[[0.0; 3], [0.0, delta, 0.0], [0.0; 3]]);
+            let inertia = f.factorize_extended(&hi, &lo).unwrap();
+            assert_eq!(inertia.negative, negative);
+            assert_eq!(inertia.positive, 3 - negative);
+        }
+        // an exactly singular one stays singular
+        let lo = vec![0.0; hi.len()];
+        assert!(f.factorize_extended(&hi, &lo).is_err());
+    }
 }

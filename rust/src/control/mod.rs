@@ -31,9 +31,6 @@ pub const ROUNDOFF_FACTOR: f64 = 4.0;
 /// a 10⁴-element cantilever at ~1.7e-2, EA·L²/EI = 1e14 at ~5e-2).
 pub const MIN_FLOOR_CAP: f64 = 0.1;
 
-/// Models with fewer free dofs than this are always factorized in float64.
-pub const EXTENDED_MIN_FREE: usize = 0;
-
 /// A tangent whose 1-norm condition estimate κ₁ (at the first factorization of a solve)
 /// exceeds this over ε is assembled and factorized in double-double from then on
 /// ([`assemble_with_floor_extended`]): the float64 tangent's solutions are off by about
@@ -312,11 +309,9 @@ impl<'m> Workspace<'m> {
             values: vec![0.0; model.pattern().nnz()],
             values_lo: Vec::new(),
             lo_assembly: u64::MAX,
-            extended: if nf < EXTENDED_MIN_FREE {
-                Some(false)
-            } else {
-                None
-            },
+            // decided at the first factorization, by conditioning alone (a small model at
+            // EA·L²/EI = 1e16 needs it as much as a 10⁵-element cantilever)
+            extended: None,
             fint: vec![0.0; model.n_dofs()],
             residual: vec![0.0; nf],
             delta: vec![0.0; nf],
