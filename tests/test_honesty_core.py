@@ -504,3 +504,28 @@ def test_a_huge_tip_load_is_cut_down_to_steps_newton_can_take():
     # (EA = 1e4): the tip at w ≈ −(L + PL/EA) = −101 L, u ≈ −L
     assert sol.states[-1][-1, 1] == pytest.approx(-101.0, rel=1e-3)
     assert sol.states[-1][-1, 0] == pytest.approx(-1.0, abs=0.05)
+
+
+def test_a_load_that_folds_the_finger_is_a_self_contact_error_not_a_state():
+    # was: FinRay().solve(2, 30.0) returned states with members 42 and 44 crossing
+    from finray_rs import JointFinRay, SelfContactError
+    from finray_rs.selfcontact import first_self_contact
+
+    for f in (FinRay(), JointFinRay()):
+        with pytest.raises(SelfContactError) as e:
+            f.solve(2, 30.0)
+        before = e.value.solution
+        assert first_self_contact(f, before.states) is None  # what it keeps is clean
+        # the path it keeps is the load-control path, and the next state touches
+        full = f.model.solve(f.point_load(2, 30.0))
+        k = len(before.states)
+        np.testing.assert_array_equal(before.states, full.states[:k])
+        assert first_self_contact(f, full.states[k]) is not None
+        # reactions of the last kept state balance its load (numpy, from the state)
+        load = before.load_factors[-1] * f.point_load(2, 30.0)
+        assert np.abs((load + before.reactions)[:, :2].sum(axis=0)).max() < 1e-9
+        # a batch puts the same error in that case's place
+        ok, bad = f.solve_many([(2, 0.8), (2, 30.0)], return_exceptions=True)
+        assert ok.stable and isinstance(bad, SelfContactError)
+        with pytest.raises(SelfContactError):
+            f.solve_many([(2, 0.8), (2, 30.0)])

@@ -548,12 +548,15 @@ def _load_array(finger: FinRay, case: LoadCombination) -> np.ndarray:
 
 def _solve_finger(spec: FingerSpec, eps, scene: Scene, report_nodes: list[int], model: str):
     from .joints import build_finger
+    from .selfcontact import stop_at_self_contact
 
     mesh = {"segment_elems": eps} if isinstance(eps, list) else {"elems_per_segment": eps}
     finger = build_finger(model, spec.params, **mesh)
     cases = []
     for case in scene.cases:
-        sol = finger.model.solve(_load_array(finger, case), **scene.solver)
+        loads = _load_array(finger, case)
+        # a case whose load folds the finger through itself raises SelfContactError
+        sol = stop_at_self_contact(finger, finger.model.solve(loads, **scene.solver), loads)
         uw = np.array([sol.displacements[finger.node(i), :2] for i in report_nodes])
         cases.append((case, sol, uw))
     return finger, cases

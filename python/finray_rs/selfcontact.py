@@ -118,7 +118,9 @@ def stop_at_self_contact(finger, sol, loads):
     model = _model(finger)
     loads = np.asarray(loads, float)
     lam = float(sol.load_factors[hit.state])
-    msg = (f"self-contact at {lam:.4g} of the load (state {hit.state}): {hit.describe()}; the "
+    force = lam * float(np.hypot(loads[:, 0], loads[:, 1]).max())
+    msg = (f"self-contact at {lam:.4g} of the load (largest nodal force {force:.4g} N, state "
+           f"{hit.state}): {hit.describe()}; the "
            "finger would fold through itself, so the states from there on are not returned "
            "(member-to-member contact is not a constraint of load control: a contact solve "
            "with a body, or max_allowable_force, reports the self-contact load)")
