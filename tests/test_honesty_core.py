@@ -529,3 +529,23 @@ def test_a_load_that_folds_the_finger_is_a_self_contact_error_not_a_state():
         assert ok.stable and isinstance(bad, SelfContactError)
         with pytest.raises(SelfContactError):
             f.solve_many([(2, 0.8), (2, 30.0)])
+
+
+def test_displacement_control_of_a_junction_stops_at_self_contact():
+    # was (issue 11): displacement control of C2 to u = 30 mm returned 29 N with the finger
+    # folded through itself
+    from finray_rs import SelfContactError
+    from finray_rs.selfcontact import first_self_contact
+
+    f = FinRay()
+    sol = f.solve_displacement(2, 0.01)
+    push = sol.load_factors[-1]
+    # the push that holds u = 10 mm, by load control of that force (another solver)
+    u = f.solve(2, push).states[-1][f.node(2), 0]
+    assert u == pytest.approx(0.01, abs=1e-8)
+    with pytest.raises(SelfContactError) as e:
+        f.solve_displacement(2, 0.03)
+    kept = e.value.solution
+    assert kept.stop_reason == "self-contact"
+    assert first_self_contact(f, kept.states) is None
+    assert kept.states[-1][f.node(2), 0] < 0.03

@@ -235,6 +235,14 @@ class FinRay:
 
         return max_allowable_force(self, i, **options)
 
+    def solve_displacement(self, node: int, target: float, dof="u", **options) -> Solution:
+        """Displacement control of junction ``node``: its ``dof`` ("u" or "w") goes to
+        ``target`` [m], the push [N] is the unknown (``load_factors``); raises
+        SelfContactError at a self-contact (:func:`finray_rs.selfcontact.solve_displacement`)."""
+        from .selfcontact import solve_displacement
+
+        return solve_displacement(self, node, target, dof, **options)
+
     def solve_many(self, cases, **options) -> list:
         """Solve many ``(node, force)`` cases (force [N] at contact junction Ci) in parallel;
         each result equals ``self.solve(node, force)`` bit for bit. Options as

@@ -93,8 +93,9 @@ def first_self_contact(model_or_finger, states, *, thickness=None, base: float |
 
 
 def _prefix(model: Model, sol, loads: np.ndarray, k: int):
-    """``sol`` (a load-control Solution) cut to its first ``k`` states, with the reactions
-    of state k − 1 (internal force minus the applied load at the fixed dofs)."""
+    """``sol`` cut to its first ``k`` states, with the reactions of state k − 1 (internal
+    force minus the applied load at the fixed dofs) and, for a traced path, its path
+    lengths and the critical points located among the kept states."""
     import dataclasses
 
     state = sol.states[k - 1]
@@ -102,9 +103,13 @@ def _prefix(model: Model, sol, loads: np.ndarray, k: int):
     reactions = np.where(fixed, model.internal_force(state) - sol.load_factors[k - 1] * loads, 0.0)
     cut = {f: getattr(sol, f)[:k] for f in ("load_factors", "states", "iterations", "residuals",
                                              "negative_eigenvalues")}
-    if sol.residual_bounds is not None:
-        cut["residual_bounds"] = sol.residual_bounds[:k]
-    return dataclasses.replace(sol, **cut, reactions=reactions, converged=False)
+    for f in ("residual_bounds", "path_length"):
+        if getattr(sol, f) is not None:
+            cut[f] = getattr(sol, f)[:k]
+    kept = tuple(c for c in sol.critical_points if c.step + 1 <= k - 1)
+    stop = sol.stop_reason if sol.stop_reason is None else "self-contact"
+    return dataclasses.replace(sol, **cut, reactions=reactions, converged=False,
+                               critical_points=kept, stop_reason=stop)
 
 
 def stop_at_self_contact(finger, sol, loads):
@@ -119,7 +124,7 @@ def stop_at_self_contact(finger, sol, loads):
     loads = np.asarray(loads, float)
     lam = float(sol.load_factors[hit.state])
     force = lam * float(np.hypot(loads[:, 0], loads[:, 1]).max())
-    msg = (f"self-contact at {lam:.4g} of the load (largest nodal force {force:.4g} N, state "
+    msg = (f"self-contact at load factor {lam:.4g} (largest nodal force {force:.4g} N, state "
            f"{hit.state}): {hit.describe()}; the "
            "finger would fold through itself, so the states from there on are not returned "
            "(member-to-member contact is not a constraint of load control: a contact solve "
@@ -132,6 +137,22 @@ def stop_at_self_contact(finger, sol, loads):
                 "Pa): a geometry given in millimetres is 1000 times too large")
     prefix = _prefix(model, sol, loads, hit.state) if hit.state > 0 else None
     raise SelfContactError(msg, hit, prefix)
+
+
+def solve_displacement(finger, node: int, target: float, dof="u", **options):
+    """Displacement control of contact junction ``node`` of ``finger`` (FinRay or
+    JointFinRay): its ``dof`` ("u" toward the back side, "w" up) goes from 0 to ``target``
+    [m] and the load factor of a unit force along that dof at the node where the finger
+    carries a force at Ci is the unknown (``load_factors``: the force [N]). Options as
+    :meth:`finray_rs.Model.solve_displacement`; a path that reaches a self-contact raises
+    :class:`SelfContactError` with the states before it."""
+    if dof not in ("u", "w", 0, 1) or isinstance(dof, bool):
+        raise ModelError(f'dof must be "u" or "w" (or 0, 1): a junction is pushed, got {dof!r}')
+    d = 0 if dof in ("u", 0) else 1
+    unit = finger.point_load(node, (1.0, 0.0) if d == 0 else (0.0, 1.0))
+    at = int(np.flatnonzero(np.abs(unit).sum(axis=1))[0])
+    sol = finger.model.solve_displacement(at, d, target, unit, **options)
+    return stop_at_self_contact(finger, sol, unit)
 
 
 def stop_many_at_self_contact(finger, results, loads_list, return_exceptions: bool):
