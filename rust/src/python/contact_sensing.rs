@@ -7,7 +7,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::{Mutex, MutexGuard};
 
-use super::sensing::{err, shape_err, stream_frames};
+use super::sensing::{
+    err, lock_estimator, set_fit_arrays, set_fit_sequence, shape_err, stream_frames, FitArrays,
+};
 use super::{array2, rows, PyModel};
 use crate::contact::sensing::{ContactEstimate, ContactEstimator, SensingOptions};
 use crate::contact::{Body, Motion, MovingBody, Pose, SkinElement, Surface};
@@ -22,7 +24,19 @@ pub struct PyContactEstimator {
 
 impl PyContactEstimator {
     fn lock(&self) -> MutexGuard<'_, ContactEstimator> {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+        lock_estimator(&self.inner)
+    }
+}
+
+impl<'a> From<&'a ContactEstimate> for FitArrays<'a> {
+    fn from(e: &'a ContactEstimate) -> Self {
+        Self {
+            params: &e.params,
+            unit_covariance: &e.unit_covariance,
+            jacobian: &e.jacobian,
+            residuals: &e.residuals,
+            state: &e.state,
+        }
     }
 }
 
@@ -33,18 +47,7 @@ fn estimate_dict<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let np = e.params.len();
-    let m = e.residuals.len();
-    d.set_item(
-        "params",
-        Array1::from_vec(e.params.clone()).into_pyarray(py),
-    )?;
-    d.set_item(
-        "unit_covariance",
-        array2(py, (np, np), e.unit_covariance.clone())?,
-    )?;
-    d.set_item("jacobian", array2(py, (m, np), e.jacobian.clone())?)?;
-    d.set_item("residuals", array2(py, (m / 2, 2), e.residuals.clone())?)?;
-    d.set_item("state", array2(py, (n_nodes, 3), e.state.clone())?)?;
+    set_fit_arrays(py, &d, e.into(), n_nodes)?;
     d.set_item("force", Array1::from_vec(e.force.to_vec()).into_pyarray(py))?;
     d.set_item(
         "force_jacobian",
@@ -261,25 +264,8 @@ impl PyContactEstimator {
         let cat = |f: &dyn Fn(&ContactEstimate) -> Vec<f64>| -> Vec<f64> {
             est.iter().flat_map(f).collect()
         };
-        d.set_item("params", array2(py, (k, np), cat(&|e| e.params.clone()))?)?;
-        d.set_item(
-            "unit_covariance",
-            Array3::from_shape_vec((k, np, np), cat(&|e| e.unit_covariance.clone()))
-                .map_err(shape_err)?
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "residuals",
-            Array3::from_shape_vec((k, m, 2), cat(&|e| e.residuals.clone()))
-                .map_err(shape_err)?
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "states",
-            Array3::from_shape_vec((k, n, 3), cat(&|e| e.state.clone()))
-                .map_err(shape_err)?
-                .into_pyarray(py),
-        )?;
+        let fits: Vec<FitArrays<'_>> = est.iter().map(FitArrays::from).collect();
+        set_fit_sequence(py, &d, &fits, np, m, n)?;
         d.set_item("force", array2(py, (k, 2), cat(&|e| e.force.to_vec()))?)?;
         d.set_item(
             "force_jacobian",

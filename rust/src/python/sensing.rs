@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::{Mutex, MutexGuard};
 
-use super::{failure_to_py, path_dict, rows, to_py_err, PyModel};
+use super::{array2, failure_to_py, path_dict, rows, to_py_err, PyModel};
 use crate::control::prescribed::PrescribedSolver;
 use crate::control::NewtonOptions;
 use crate::error::Error;
@@ -19,6 +19,84 @@ pub(super) fn shape_err(e: numpy::ndarray::ShapeError) -> PyErr {
 
 pub(super) fn err(py: Python<'_>, e: Error) -> PyErr {
     to_py_err(py, &e, None, None)
+}
+
+/// An estimator behind its mutex, locked; a poisoned lock (a panic in another call) is
+/// recovered: an estimator's state is a warm start only, never a result.
+pub(super) fn lock_estimator<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The fit's arrays every estimate dict carries: params (np,), unit_covariance (np, np),
+/// jacobian (m, np), residuals (m/2, 2) [m] and the state (n, 3).
+pub(super) struct FitArrays<'a> {
+    pub params: &'a [f64],
+    pub unit_covariance: &'a [f64],
+    pub jacobian: &'a [f64],
+    pub residuals: &'a [f64],
+    pub state: &'a [f64],
+}
+
+impl<'a> From<&'a Estimate> for FitArrays<'a> {
+    fn from(e: &'a Estimate) -> Self {
+        Self {
+            params: &e.params,
+            unit_covariance: &e.unit_covariance,
+            jacobian: &e.jacobian,
+            residuals: &e.residuals,
+            state: &e.state,
+        }
+    }
+}
+
+/// The stacked fit arrays of a stream of k estimates: params (k, np), unit_covariance
+/// (k, np, np), residuals (k, m, 2) [m], states (k, n, 3).
+pub(super) fn set_fit_sequence<'a>(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    fits: &[FitArrays<'a>],
+    np: usize,
+    m: usize,
+    n_nodes: usize,
+) -> PyResult<()> {
+    let k = fits.len();
+    let cat = |f: &dyn Fn(&FitArrays<'a>) -> &'a [f64]| -> Vec<f64> {
+        fits.iter().flat_map(|e| f(e).iter().copied()).collect()
+    };
+    let array3 = |shape, data| {
+        Array3::from_shape_vec(shape, data)
+            .map(|a| a.into_pyarray(py))
+            .map_err(shape_err)
+    };
+    d.set_item("params", array2(py, (k, np), cat(&|e| e.params))?)?;
+    d.set_item(
+        "unit_covariance",
+        array3((k, np, np), cat(&|e| e.unit_covariance))?,
+    )?;
+    d.set_item("residuals", array3((k, m, 2), cat(&|e| e.residuals))?)?;
+    d.set_item("states", array3((k, n_nodes, 3), cat(&|e| e.state))?)?;
+    Ok(())
+}
+
+pub(super) fn set_fit_arrays(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    fit: FitArrays<'_>,
+    n_nodes: usize,
+) -> PyResult<()> {
+    let (np, m) = (fit.params.len(), fit.residuals.len());
+    d.set_item(
+        "params",
+        Array1::from_vec(fit.params.to_vec()).into_pyarray(py),
+    )?;
+    d.set_item(
+        "unit_covariance",
+        array2(py, (np, np), fit.unit_covariance.to_vec())?,
+    )?;
+    d.set_item("jacobian", array2(py, (m, np), fit.jacobian.to_vec())?)?;
+    d.set_item("residuals", array2(py, (m / 2, 2), fit.residuals.to_vec())?)?;
+    d.set_item("state", array2(py, (n_nodes, 3), fit.state.to_vec())?)?;
+    Ok(())
 }
 
 /// A stream of observation frames (k, m, 2) [m], flattened frame by frame: (values, k, m);
@@ -132,10 +210,8 @@ pub struct PyForceEstimator {
 }
 
 impl PyForceEstimator {
-    /// The estimator, locked; a poisoned lock (a panic in another call) is recovered: the
-    /// estimator's state is a warm start only, never a result.
     fn lock(&self) -> MutexGuard<'_, Estimator> {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+        lock_estimator(&self.inner)
     }
 }
 
@@ -145,39 +221,10 @@ fn estimate_dict<'py>(
     n_nodes: usize,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let np = e.params.len();
-    let m = e.residuals.len();
-    d.set_item(
-        "params",
-        Array1::from_vec(e.params.clone()).into_pyarray(py),
-    )?;
+    set_fit_arrays(py, &d, e.into(), n_nodes)?;
     d.set_item(
         "param_dofs",
         Array1::from_iter(e.param_dofs.iter().map(|&v| v as i64)).into_pyarray(py),
-    )?;
-    d.set_item(
-        "unit_covariance",
-        Array2::from_shape_vec((np, np), e.unit_covariance.clone())
-            .map_err(shape_err)?
-            .into_pyarray(py),
-    )?;
-    d.set_item(
-        "jacobian",
-        Array2::from_shape_vec((m, np), e.jacobian.clone())
-            .map_err(shape_err)?
-            .into_pyarray(py),
-    )?;
-    d.set_item(
-        "residuals",
-        Array2::from_shape_vec((m / 2, 2), e.residuals.clone())
-            .map_err(shape_err)?
-            .into_pyarray(py),
-    )?;
-    d.set_item(
-        "state",
-        Array2::from_shape_vec((n_nodes, 3), e.state.clone())
-            .map_err(shape_err)?
-            .into_pyarray(py),
     )?;
     d.set_item("candidate", e.candidate)?;
     d.set_item(
@@ -295,14 +342,8 @@ impl PyForceEstimator {
         });
         let est = res.map_err(|(i, e)| err(py, in_frame(i, e)))?;
         let d = PyDict::new(py);
-        let cat =
-            |f: &dyn Fn(&Estimate) -> Vec<f64>| -> Vec<f64> { est.iter().flat_map(f).collect() };
-        d.set_item(
-            "params",
-            Array2::from_shape_vec((k, np), cat(&|e| e.params.clone()))
-                .map_err(shape_err)?
-                .into_pyarray(py),
-        )?;
+        let fits: Vec<FitArrays<'_>> = est.iter().map(FitArrays::from).collect();
+        set_fit_sequence(py, &d, &fits, np, m, n)?;
         d.set_item(
             "param_dofs",
             Array2::from_shape_vec(
@@ -313,24 +354,6 @@ impl PyForceEstimator {
             )
             .map_err(shape_err)?
             .into_pyarray(py),
-        )?;
-        d.set_item(
-            "unit_covariance",
-            Array3::from_shape_vec((k, np, np), cat(&|e| e.unit_covariance.clone()))
-                .map_err(shape_err)?
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "residuals",
-            Array3::from_shape_vec((k, m, 2), cat(&|e| e.residuals.clone()))
-                .map_err(shape_err)?
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "states",
-            Array3::from_shape_vec((k, n, 3), cat(&|e| e.state.clone()))
-                .map_err(shape_err)?
-                .into_pyarray(py),
         )?;
         let ints = |f: &dyn Fn(&Estimate) -> usize| -> Array1<i64> {
             Array1::from_iter(est.iter().map(|e| f(e) as i64))
