@@ -388,3 +388,31 @@ def test_grasp_objective_optimum_is_a_kkt_point(objective):
     assert mult[0] > 0.0, mult  # the active constraint does hold the optimum back
     # a free variable inside its box has a zero reduced gradient: h_back here (the mass bound)
     assert any(1e-6 < zi < 1 - 1e-6 for zi in z), z
+
+
+def test_a_self_contact_in_the_step_that_passes_the_limit_point_is_found():
+    """The −10° design at C3: the ribs touch at 4.56 N, the limit point is at 5.13 N, and the
+    traced path's step that passes the limit also jumps past the first touch (its chords
+    cross, which the gap's end-point distances did not see). Both screenings now report the
+    self-contact: the design evaluator's load equals FinRay.max_allowable_force's (bisection
+    on load control, another route), and its gradient the central differences."""
+    f = FinRay(inclination=math.radians(-10), elems_per_segment=4)
+    gap = 0.072 / 5
+    vals = {"h_contact": 1e-3, "h_back": 1e-3, "h_ribs": [1e-3] * 4,
+            "rib_heights": [(j + 1) * gap for j in range(4)], "top_angle": f.top_angle,
+            "inclination": math.radians(-10)}
+    params = _params(4, "rigid")
+    c = _core.finray_design_evaluate(params, vals, ["h_contact"], 0, 0.4, [3])["critical"][0]
+    ref = f.max_allowable_force(3)
+    assert ref.kind == "self-contact" and c["self_contact"] is not None
+    assert c["self_contact"]["kind"] == "members" and c["kind"] == "limit"
+    assert abs(c["self_contact"]["force"] - ref.force) <= 1e-7 * ref.force
+    h = 1e-7
+
+    def load(x):
+        r = _core.finray_design_evaluate(params, _set(vals, "h_contact", x), ["h_contact"], 0, 0.4, [3])
+        return r["critical"][0]["self_contact"]["force"]
+
+    fd = (load(1e-3 + h) - load(1e-3 - h)) / (2 * h)
+    g = c["self_contact"]["gradient"][0]
+    assert abs(g - fd) <= 1e-5 * abs(fd), (g, fd)

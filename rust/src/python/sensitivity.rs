@@ -19,7 +19,9 @@ use crate::sensitivity::quantities::{
     critical_load_gradient, first_critical_point, magnitude_sensitivity, node_sensitivity,
     solve_state, Adjoint,
 };
-use crate::sensitivity::selfcontact::{self_contact_load, GapFunction, GapKind};
+use crate::sensitivity::selfcontact::{
+    self_contact_bracket, self_contact_load, GapFunction, GapKind,
+};
 use crate::sensitivity::DesignField;
 
 fn err(py: Python<'_>, e: Error) -> PyErr {
@@ -246,32 +248,21 @@ fn finray_design_evaluate<'py>(
             let lam_c = cp.as_ref().map_or(f64::INFINITY, |c| c.load_factor);
             let mut sc = None;
             let path = &trace.path;
-            for s in 1..path.states.len() {
-                let lam = path.load_factors[s];
-                if lam <= path.load_factors[s - 1]
-                    || lam > lam_c
-                    || path.negative_pivots[s].is_some_and(|n| n != 0)
-                {
-                    break;
-                }
-                if gapf.gap(&model, &path.states[s]).value < 0.0 {
-                    let lo = path.load_factors[s - 1];
-                    let r = self_contact_load(
-                        &model,
-                        &f,
-                        &gapf,
-                        lo,
-                        &path.states[s - 1],
-                        lam,
-                        &fields,
-                    )?;
-                    let kind = match r.kind {
-                        GapKind::Members { .. } => "members",
-                        GapKind::BelowBase { .. } => "below-base",
-                    };
-                    sc = Some((r.load_factor, r.gradient, kind));
-                    break;
-                }
+            if let Some((s, hi)) = self_contact_bracket(&model, &gapf, path, cp.as_ref(), lam_c) {
+                let r = self_contact_load(
+                    &model,
+                    &f,
+                    &gapf,
+                    path.load_factors[s - 1],
+                    &path.states[s - 1],
+                    hi,
+                    &fields,
+                )?;
+                let kind = match r.kind {
+                    GapKind::Members { .. } => "members",
+                    GapKind::BelowBase { .. } => "below-base",
+                };
+                sc = Some((r.load_factor, r.gradient, kind));
             }
             let mut c = Crit {
                 node: i,

@@ -19,8 +19,9 @@
 use super::actions::residual_design_derivatives;
 use super::quantities::{free_dot, tight_newton, Adjoint};
 use super::DesignField;
-use crate::contact::selfcheck::{base_nodes, candidate_pairs};
-use crate::control::{newton_fixed_load, Workspace};
+use crate::contact::selfcheck::{base_nodes, candidate_pairs, segment_distance};
+use crate::control::continuation::CriticalPoint;
+use crate::control::{newton_fixed_load, Path, Workspace};
 use crate::error::{Error, Result};
 use crate::model::Model;
 
@@ -115,6 +116,18 @@ impl GapFunction {
             let [a0, a1] = els[a].nodes;
             let [b0, b1] = els[b].nodes;
             let allowed = self.half[a] + self.half[b];
+            // chords that cross (a step that jumped past the first touch): the closest
+            // distance is 0, not an end point's; no position derivative (the root of the gap
+            // lies before any crossing, where an end point's distance is the distance)
+            if segment_distance(pos(a0), pos(a1), pos(b0), pos(b1)) == 0.0 && -allowed < best.value
+            {
+                best = Gap {
+                    value: -allowed,
+                    kind: GapKind::Members { a, b },
+                    dpos: vec![],
+                    dh: vec![(a, -0.5), (b, -0.5)],
+                };
+            }
             let cands = [(a0, b0, b1), (a1, b0, b1), (b0, a0, a1), (b1, a0, a1)];
             for (xn, sa, sb) in cands {
                 let (d, g) = point_segment(pos(xn), pos(sa), pos(sb));
@@ -234,4 +247,41 @@ pub fn self_contact_load(
         gradient,
         state,
     })
+}
+
+/// Where the first self-contact of a traced path lies before its first critical point `cp`
+/// (at `lam_c`, infinity if none), as FinRay.max_allowable_force screens it: `(s, hi)` with
+/// the state s − 1 free of contact and the contact closed at load factor `hi` (the state s's,
+/// or the critical point's when the step to s passes it and the members already touch
+/// there). None when the critical point, a turning back of the load or a loss of stability
+/// comes first.
+pub fn self_contact_bracket(
+    model: &Model,
+    gapf: &GapFunction,
+    path: &Path,
+    cp: Option<&CriticalPoint>,
+    lam_c: f64,
+) -> Option<(usize, f64)> {
+    let n = path.states.len();
+    for s in 1..=n {
+        if cp.is_some_and(|c| c.step + 1 == s) {
+            // the step from s − 1 passes the critical point (the path may end there)
+            let c = cp.expect("checked");
+            return (gapf.gap(model, &c.state).value < 0.0).then_some((s, lam_c));
+        }
+        if s == n {
+            return None;
+        }
+        let lam = path.load_factors[s];
+        if lam <= path.load_factors[s - 1]
+            || lam > lam_c
+            || path.negative_pivots[s].is_some_and(|k| k != 0)
+        {
+            return None;
+        }
+        if gapf.gap(model, &path.states[s]).value < 0.0 {
+            return Some((s, lam));
+        }
+    }
+    None
 }
