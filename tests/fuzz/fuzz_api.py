@@ -429,10 +429,11 @@ def worker(examples: int, seed: int, ci: bool, mem_gb: float) -> None:
         out.write(json.dumps({"start": counter[0], "kind": case[0], "case": _short(case),
                               "replay": base64.b64encode(pickle.dumps(case)).decode()}) + "\n")
         out.flush()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         outcome, detail = run_case(case, ci)
         out.write(json.dumps({"end": counter[0], "outcome": outcome, "detail": detail[:1500],
-                              "seconds": round(time.perf_counter() - t0, 4)}) + "\n")
+                              "seconds": round(time.perf_counter() - t0, 4),
+                              "cpu_seconds": round(time.process_time() - c0, 4)}) + "\n")
         out.flush()
 
     run()
@@ -455,6 +456,7 @@ def watchdog(examples: int, timeout: float, ci: bool, seed: int, time_limit: flo
     exc_types: dict[str, int] = {}
     by_kind: dict[str, int] = {}
     slowest = (0.0, None)
+    slowest_cpu = (0.0, None)
     t_start = time.time()
     log = open(log_path, "a") if log_path else None
     restarts = 0
@@ -515,6 +517,8 @@ def watchdog(examples: int, timeout: float, ci: bool, seed: int, time_limit: flo
                 found[o].append({"case": current, "replay": replay, "detail": msg["detail"]})
             if msg["seconds"] > slowest[0]:
                 slowest = (msg["seconds"], current[:300])
+            if msg.get("cpu_seconds", 0.0) > slowest_cpu[0]:
+                slowest_cpu = (msg["cpu_seconds"], current[:300])
             if log:
                 log.write(json.dumps({"case": current, **msg}) + "\n")
             current = None
@@ -529,6 +533,10 @@ def watchdog(examples: int, timeout: float, ci: bool, seed: int, time_limit: flo
         "inputs_by_entry_point": by_kind,
         "slowest_input_seconds": slowest[0],
         "slowest_input": slowest[1],
+        # CPU time of the worker (all its threads) for that input: on a shared machine the
+        # wall time of a starved input can exceed the hang limit while its work is tiny
+        "slowest_input_cpu_seconds": slowest_cpu[0],
+        "slowest_input_by_cpu": slowest_cpu[1],
         "wall_seconds": round(time.time() - t_start, 1),
         "workers_started": restarts,
         "ci_mode": ci,
