@@ -13,8 +13,8 @@ from finray_rs.grasp import Gripper, grasp, hold_force
 
 def test_grasp_report_matches_the_api(tmp_path, capsys):
     out = tmp_path / "g"
-    code = main(["grasp", "--travel", "12", "--steps", "12", "--elems", "4", "--weight", "0.1", "--no-plot",
-                 "--out", str(out)])
+    code = main(["grasp", "--travel", "12", "--steps", "12", "--elems", "4", "--max-elems", "4", "--weight", "0.1",
+                 "--no-plot", "--out", str(out)])
     assert code == 0
     text = (out / "grasp.md").read_text()
     assert "hold force [N]" in text and "| slip |" in text
@@ -83,7 +83,7 @@ opening = 0.020
     scene_file = tmp_path / "g.toml"
     scene_file.write_text(text)
     out = tmp_path / "out"
-    assert main(["grasp", "--scene", str(scene_file), "--no-plot", "--out", str(out)]) == 0
+    assert main(["grasp", "--scene", str(scene_file), "--max-elems", "4", "--no-plot", "--out", str(out)]) == 0
     rows = list(csv.DictReader(open(out / "grasp.csv")))
     finger = fr.FinRay(n_crossbeams=3, elems_per_segment=4)
     y = float(finger.nodes[finger.node(1), 1])

@@ -296,6 +296,81 @@ def test_a_grasp_study_case_refines_its_mesh_until_its_forces_meet_the_target():
     assert refined.elems_per_segment == 4 and refined.status == "ok"
     assert refined.squeeze == pytest.approx(f[4], rel=1e-9)
     assert refined.squeeze_mesh_error == pytest.approx(abs(f[4] - f[2]) / 3, rel=1e-6)
-    # at the default target (0.5 %) the 2-element case already meets it and is not refined
-    assert grasp_case("crossbeams", "k = 4", {}, 0.010, Y_C2, elems_per_segment=2, max_elems=4,
-                      **kw).elems_per_segment == 2
+    # at the default target (0.5 %) the 2-element squeeze already meets it, but the hold force's
+    # error needs three meshes to show convergence (1 and 2 el/seg are only two): the case is
+    # refined to 4, its hold error from the holds of direct grasps on 1 / 2 / 4 el/seg
+    from finray_rs.grasp import three_mesh_error
+
+    assert plain.squeeze_mesh_error <= 0.005 * plain.squeeze and not plain.hold_mesh_contracting
+    default = grasp_case("crossbeams", "k = 4", {}, 0.010, Y_C2, elems_per_segment=2, max_elems=4, **kw)
+    assert default.elems_per_segment == 4
+    holds = [hold_force(grasp(Gripper(fr.FinRay(elems_per_segment=e), opening=0.024),
+                              Circle(0.010, y=Y_C2, friction=0.5, free=True), **kw), rel_step=0.02).force
+             for e in (1, 2, 4)]
+    est = three_mesh_error(holds)
+    assert default.hold == pytest.approx(holds[2], rel=1e-9)
+    assert default.hold_mesh_error == pytest.approx(est.error, rel=1e-6)
+    assert default.hold_mesh_contracting == est.contracting
+
+
+def test_the_three_mesh_hold_error_refuses_a_sequence_that_does_not_contract():
+    from finray_rs.grasp import three_mesh_error
+
+    # the documented hold forces on 4 / 8 / 16 el/seg: not monotone, so the two-mesh
+    # Richardson estimate |F16 − F8| / 3 = 0.12 % would understate the error
+    est = three_mesh_error([0.4919, 0.4950, 0.4932])
+    assert not est.contracting
+    assert est.error == pytest.approx(0.0031)  # the largest successive difference
+    assert not est.met(1.0)  # never printed as converged, whatever the target
+    # slow (first-order) convergence is refused too: ratio 0.7 > 0.5
+    assert not three_mesh_error([1.0, 1.1, 1.17]).contracting
+    # second-order convergence, F_h = F* + c h²: ratio 1/4, error exactly |d2| / 3
+    f = [2.0 + 0.3 * h ** 2 for h in (4.0, 2.0, 1.0)]
+    est = three_mesh_error(f)
+    assert est.contracting and est.ratio == pytest.approx(0.25)
+    assert est.error == pytest.approx(abs(f[2] - 2.0), rel=1e-9)
+    assert est.met(0.5)
+    # faster than second order: never less than the two-mesh Richardson estimate
+    est = three_mesh_error([1.0, 1.1, 1.101])
+    assert est.contracting and est.error == pytest.approx(0.001 / 3)
+    # fewer than three meshes (a coarse one failed) show no convergence
+    assert not three_mesh_error([float("nan"), 1.1, 1.101]).contracting
+    assert not three_mesh_error([1.1, 1.101]).met(0.5)
+
+
+def test_a_hold_force_whose_meshes_do_not_contract_is_marked_in_the_reports():
+    from finray_rs._cli_grasp import _hold_mesh_text
+    from finray_rs.grasp import three_mesh_error
+    from finray_rs.grasp_study import GraspCase, _hold
+
+    holds = {2: 0.4919, 4: 0.4950, 8: 0.4932}
+    text = _hold_mesh_text(three_mesh_error([holds[e] for e in (2, 4, 8)]), holds, 8)
+    assert " !" in text and "do not contract" in text and "3.1e-03" in text
+    ok = {2: 2.0 + 0.3 * 16, 4: 2.0 + 0.3 * 4, 8: 2.3}
+    assert " !" not in _hold_mesh_text(three_mesh_error([ok[e] for e in (2, 4, 8)]), ok, 8)
+    # a study case: tiny errors, but no convergence shown -> "!"
+    case = GraspCase("s", "d", 0.01, 0.0288, "ok", hold=0.4932, hold_error=1e-5, hold_mesh_error=1e-5,
+                     hold_mesh_contracting=False)
+    assert _hold(case).endswith("!")
+    case.hold_mesh_contracting = True
+    assert not _hold(case).endswith("!")
+
+
+def test_a_pull_path_stopped_where_the_grasp_lets_go_is_the_same_path(closed, hold):
+    from finray_rs.errors import ConvergenceError
+    from finray_rs.grasp import SLIDE_RTOL, _onset
+
+    x, y, a = (float(v) for v in closed.solution.poses[-1, 0])
+    pulled = closed.obj.moved(x=x, y=y, angle=a, load=closed.obj.load, load_rate=(0.0, 1.0, 0.0))
+    kw = dict(surface=closed.gripper.surface, travel=1.3 * hold.force, steps=26, start=closed.solution,
+              max_jump=np.inf, skin_tol=closed.skin_tol)
+    try:
+        full = solve_contact(closed.gripper.model, [pulled], **kw)
+    except ConvergenceError as e:  # beyond the onset there is no equilibrium
+        full = e.solution
+    stopped = solve_contact(closed.gripper.model, [pulled], stop_at_slip=SLIDE_RTOL, **kw)
+    k = _onset(full, closed.obj.friction)[0]
+    assert len(stopped) == k + 1 < len(full) or len(stopped) == k + 1 == len(full)
+    np.testing.assert_array_equal(stopped.travel, full.travel[: k + 1])
+    np.testing.assert_array_equal(stopped.displacements, full.displacements[: k + 1])
+    assert _onset(stopped, closed.obj.friction)[:2] == _onset(full, closed.obj.friction)[:2]

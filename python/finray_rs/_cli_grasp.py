@@ -95,7 +95,7 @@ def grasp_command(args: Namespace) -> int:
     from ._cli_commands import _plot_check, error
     from .contact import Circle
     from .errors import FinRayError
-    from .grasp import Gripper, grasp, hold_force
+    from .grasp import Gripper, MeshEstimate, grasp, hold_force, three_mesh_error
 
     if args.study:
         return _study_command(args)
@@ -136,41 +136,57 @@ def grasp_command(args: Namespace) -> int:
             h = e
         return finger, gripper, closed, t_close, (h, time.perf_counter() - t0)
 
-    # the mesh: --elems and half as many (Richardson for second-order elements, e ≈ |F_h − F_2h| / 3),
-    # doubled up to --max-elems while the squeeze or the hold force misses the 0.5 % target
+    # the mesh: --elems; the squeeze's error from half as many (Richardson for second-order
+    # elements, e ≈ |F_h − F_2h| / 3), the hold force's from a quarter as many as well (three
+    # meshes: its sequence need not be monotone, see three_mesh_error); doubled up to
+    # --max-elems while the squeeze or the hold force misses the 0.5 % target
     elems = args.elems
     try:
         finger, gripper, closed, t_close, final = close_on(elems)
     except FinRayError as e:
         return error(f"the grasp did not close: {e}")
-    mesh_err = {"squeeze": math.nan, "hold": math.nan, "path": math.nan}
+    mesh_err: dict[str, float] = {"squeeze": math.nan, "path": math.nan}
+    #: the hold force at the final travel per mesh (elements per segment; NaN: it failed)
+    hold_at: dict[int, float] = {}
+    squeeze_at: dict[int, float] = {}
 
-    def estimate(coarse) -> None:
-        mesh_err["squeeze"] = abs(closed.squeeze[-1] - coarse[2].squeeze[-1]) / 3
-        both = (final[0], coarse[4][0])
-        mesh_err["hold"] = (abs(both[0].force - both[1].force) / 3 if not any(isinstance(h, Exception) for h in both)
-                            else math.nan)
+    def record(e: int, run) -> None:
+        squeeze_at[e] = float(run[2].squeeze[-1])
+        h = run[4][0]
+        hold_at[e] = math.nan if isinstance(h, Exception) else h.force
 
+    def coarse_run(e: int) -> None:
+        if e < 1 or e in hold_at:
+            return
+        try:
+            record(e, close_on(e))
+        except FinRayError:
+            squeeze_at[e] = hold_at[e] = math.nan
+
+    def estimate() -> MeshEstimate:
+        mesh_err["squeeze"] = abs(squeeze_at[elems] - squeeze_at.get(elems // 2, math.nan)) / 3
+        return three_mesh_error([hold_at.get(e, math.nan) for e in (elems // 4, elems // 2, elems)])
+
+    record(elems, (finger, gripper, closed, t_close, final))
     _progress("mesh error estimate")
-    try:
-        estimate(close_on(max(1, elems // 2)))
-    except FinRayError:
-        pass
+    coarse_run(elems // 2)
+    coarse_run(elems // 4)
+    hold_mesh = estimate()
 
     def misses() -> bool:
         h = final[0]
-        hold_ok = isinstance(h, Exception) or max(mesh_err["hold"], h.error) <= FORCE_TARGET * abs(h.force)
+        hold_ok = isinstance(h, Exception) or (hold_mesh.met(FORCE_TARGET) and h.error <= FORCE_TARGET * abs(h.force))
         return not (mesh_err["squeeze"] <= FORCE_TARGET * abs(closed.squeeze[-1]) and hold_ok)
 
     while misses() and 2 * elems <= args.max_elems:
         _progress(f"refining: {2 * elems} elements per segment")
-        coarse = (finger, gripper, closed, t_close, final)
         try:
             finger, gripper, closed, t_close, final = close_on(2 * elems)
         except FinRayError:
             break
         elems *= 2
-        estimate(coarse)
+        record(elems, (finger, gripper, closed, t_close, final))
+        hold_mesh = estimate()
     holds: list[tuple[float, Any, float]] = []
     travels = [args.travel] if args.hold_at is None else list(args.hold_at)
     for i, tr in enumerate(travels):
@@ -246,8 +262,7 @@ def grasp_command(args: Namespace) -> int:
             lines.append(f"| {tr:g} | {h.force:.5f} | {h.error:.1e}{flag} | {h.limit} | {dt:.2f} |")
     lines += ["", "The ± is the error of the hold-force search (half its onset bracket, or the change when the pull "
               f"steps are doubled). Mesh error of the hold force at {args.travel:g} mm: "
-              f"± {mesh_err['hold']:.1e} N{_flag(mesh_err['hold'], holds, args.travel)} (Richardson from "
-              f"{args.elems // 2} and {args.elems} elements per segment); of the closing path: ± {mesh_err['path']:.1e} N (the largest change with "
+              f"{_hold_mesh_text(hold_mesh, hold_at, args.elems)}; of the closing path: ± {mesh_err['path']:.1e} N (the largest change with "
               f"{(3 * args.steps) // 2} or {2 * args.steps} closing steps instead of {args.steps}: friction keeps the history of the contact points, which "
               "migrate along the skin while they stick).", ""]
     if needed is not None:
@@ -261,12 +276,23 @@ def grasp_command(args: Namespace) -> int:
     return 0
 
 
-def _flag(err: float, holds, travel: float) -> str:
-    """`` !`` where the hold force at ``travel`` has a mesh error above the target (or none)."""
-    final = [h for tr, h, _ in holds if abs(tr - travel) < 1e-9 and not isinstance(h, Exception)]
-    if not final:
-        return ""
-    return "" if err <= FORCE_TARGET * abs(final[0].force) else " !"
+def _hold_mesh_text(est, hold_at: dict, elems: int) -> str:
+    """The report's words on the hold force's mesh error ``est`` (a :class:`MeshEstimate` of the
+    holds ``hold_at`` per mesh, finest ``elems``): ``± e N`` and, where the three meshes do not
+    show convergence at second order or the error misses the target, ``!`` with the reason."""
+    meshes = [e for e in (elems // 4, elems // 2, elems) if e >= 1]
+    seq = " / ".join(f"{hold_at.get(e, math.nan):.4f}" for e in meshes)
+    where = f"{' / '.join(str(e) for e in meshes)} elements per segment: {seq} N"
+    flag = "" if est.met(FORCE_TARGET) else " !"
+    if est.contracting:
+        how = (f"the successive differences contract at second order (ratio {est.ratio:.2f}): the estimate "
+               "is their geometric tail")
+    elif math.isfinite(est.ratio):
+        how = (f"the successive differences do not contract at second order (ratio {est.ratio:.2f}): no "
+               "convergence is shown, the ± is the largest difference")
+    else:
+        how = "fewer than three meshes converged: no convergence is shown"
+    return f"± {est.error:.1e} N{flag} (from {where}; {how})"
 
 
 def _from_scene(args: Namespace) -> dict:
@@ -346,13 +372,13 @@ def _study_command(args: Namespace) -> int:
     with open(os.path.join(args.out, "grasp_study.csv"), "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["study", "design", "radius_mm", "height_mm", "elems_per_segment", "squeeze_N", "squeeze_mesh_error_N", "hold_N",
-                    "hold_error_N", "hold_mesh_error_N", "contact_length_mm", "wrap_deg", "peak_pressure_N_per_mm",
+                    "hold_error_N", "hold_mesh_error_N", "hold_mesh_contracting", "contact_length_mm", "wrap_deg", "peak_pressure_N_per_mm",
                     "drawn_in_mm", "drawn_in_mesh_error_mm", "status"])
         for c in cases:
             w.writerow([c.study, c.label, f"{1e3 * c.radius:g}", f"{1e3 * c.height:g}", c.elems_per_segment,
                         f"{c.squeeze:.6g}",
                         f"{c.squeeze_mesh_error:.3g}", f"{c.hold:.6g}", f"{c.hold_error:.3g}",
-                        f"{c.hold_mesh_error:.3g}", f"{1e3 * c.contact_length:.6g}",
+                        f"{c.hold_mesh_error:.3g}", int(c.hold_mesh_contracting), f"{1e3 * c.contact_length:.6g}",
                         f"{math.degrees(c.wrap_angle):.6g}", f"{1e-3 * c.peak_pressure:.6g}",
                         f"{1e3 * c.drawn_in:.6g}", f"{1e3 * c.drawn_in_mesh_error:.3g}", c.status])
     print(text)

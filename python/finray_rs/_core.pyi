@@ -251,7 +251,7 @@ def solve_contact(
     thickness: NDArray[np.float64] | None = None, base: float | None = None,
     max_jump: float = 20.0, prescribed: list[tuple[int, float]] = ...,
     start: NDArray[np.float64] | None = None, start_nodes: NDArray[np.float64] | None = None,
-    start_points: NDArray[np.float64] | None = None,
+    start_points: NDArray[np.float64] | None = None, stop_at_slip: float = 0.0,
 ) -> tuple[dict[str, Any], tuple[str, str] | None]:
     """Contact solve with friction, free bodies and moving supports (rust/src/contact): the
     path dict and, for a failed solve, (kind, message) with kind "contact", "self-contact",

@@ -425,6 +425,7 @@ def solve_contact(
     max_jump: float = 20.0,
     base_motion: Sequence[tuple[int, int, float]] = (),
     start: "ContactSolution | np.ndarray | None" = None,
+    stop_at_slip: float | None = None,
 ) -> ContactSolution:
     """Follow the travel from 0 to ``travel``: bodies move along their motions, free bodies
     take their loads, supported dofs in ``base_motion`` move with the travel.
@@ -459,6 +460,12 @@ def solve_contact(
         start: start from the last state of an earlier solution (or a state (n, 3)) instead
             of the undeformed finger; bodies start at their given poses (for a free body:
             ``sol.poses[-1]``), the slip is measured from there.
+        stop_at_slip: end the path early, without an error, at the first state after the
+            start where the object is let go: every loaded contact point slides
+            (|λt| ≥ (1 − stop_at_slip) μ λn; a frictionless point counts as sliding) or the
+            tangent has more negative eigenvalues than at the start. In [0, 1); None or 0: off.
+            The hold-force search (:func:`finray_rs.grasp.hold_force`) follows its pull paths
+            only up to there.
 
     Returns:
         :class:`ContactSolution`.
@@ -515,7 +522,7 @@ def solve_contact(
         float(travel), int(steps), float(tol), float(tol_disp), int(max_iter), float(tol_gap),
         0.0 if skin_tol is None else float(skin_tol), float(min_step), int(max_states),
         member_thickness(model), None if model_or_finger is model else 0.0, float(max_jump),
-        prescribed, start_state, start_nodes, start_points,
+        prescribed, start_state, start_nodes, start_points, 0.0 if stop_at_slip is None else float(stop_at_slip),
     )
     sol = ContactSolution(d, len(bodies)) if "travel" in d else None
     if err is None:

@@ -31,6 +31,7 @@ finger, summed (≥ 0); pull forces act on the object.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -41,8 +42,8 @@ from .errors import ConvergenceError, ModelError
 from .model import Model
 from .selfcontact import SelfContactError
 
-__all__ = ["Gripper", "GraspSolution", "HoldForce", "RequiredFriction", "RigidJaw", "grasp", "hold_force",
-           "required_friction"]
+__all__ = ["Gripper", "GraspSolution", "HoldForce", "MeshEstimate", "RequiredFriction", "RigidJaw", "grasp",
+           "hold_force", "required_friction", "three_mesh_error"]
 
 
 def _finger_model(finger) -> Model:
@@ -369,11 +370,15 @@ def _onset(path: ContactSolution, mu: float):
 def _pull(closed: GraspSolution, start: ContactSolution, pulled: _Body, max_force: float, steps: int,
           min_step: float, options: dict) -> tuple[ContactSolution, bool]:
     """One pull path from the last state of ``start`` up to ``max_force`` in ``steps`` equal
-    steps: (the path, whether it reached ``max_force``). A path that stops (no equilibrium
-    found down to ``min_step`` of a step) is returned as far as it converged."""
+    steps, ended early at the first state where the grasp lets go (``solve_contact``'s
+    ``stop_at_slip``, the test of :func:`_onset`: nothing beyond it is needed, and the steps
+    past it, where no equilibrium exists, would be cut down to ``min_step`` in vain): (the
+    path, whether it ended without error, at ``max_force`` or where the grasp let go). A path
+    that stops (no equilibrium found down to ``min_step`` of a step) is returned as far as
+    it converged."""
     try:
         path = solve_contact(closed.gripper.model, [pulled], surface=closed.gripper.surface, travel=max_force,
-                             steps=steps, start=start, min_step=min_step, **options)
+                             steps=steps, start=start, min_step=min_step, stop_at_slip=SLIDE_RTOL, **options)
     except ConvergenceError as e:
         path = e.solution
         if path is None or len(path) == 0:
@@ -535,6 +540,57 @@ def _hold_search(closed: GraspSolution, d: np.ndarray, pre: np.ndarray, max_forc
     (path_f, (k_f, f_f, lo_f, hi_f, limit)), (_, (_, f_h, _, _, _)) = (found[0][0], fine_hit), (found[1][0], half_hit)
     error = max(0.5 * (hi_f - lo_f) if limit == "slip" else hi_f - lo_f, abs(f_f - f_h))
     return HoldForce(f_f, (lo_f, hi_f), error, limit, d, path_f, k_f)
+
+
+@dataclass
+class MeshEstimate:
+    """The mesh error of a number computed on three meshes (see :func:`three_mesh_error`):
+    ``value`` on the finest; ``error`` its estimated distance from the mesh limit (same unit;
+    inf where a mesh is missing or failed); ``contracting``: did the successive differences
+    shrink at the expected order (False: ``error`` is only the largest successive difference,
+    no convergence is shown, and the number is reported with ``!``); ``ratio`` the ratio of the
+    successive differences (finest pair over the coarser pair; NaN without three values)."""
+
+    value: float
+    error: float
+    contracting: bool
+    ratio: float = float("nan")
+
+    def met(self, target: float) -> bool:
+        """Within the relative ``target`` and shown to converge."""
+        return self.contracting and self.error <= target * abs(self.value)
+
+
+def three_mesh_error(values: Sequence[float], order: float = 2.0) -> MeshEstimate:
+    """The mesh error of a number from its values on three meshes, coarse to fine, each with
+    half the element size of the one before: (F_4h, F_2h, F_h).
+
+    The successive differences d₁ = F_2h − F_4h and d₂ = F_h − F_2h of a sequence converging at
+    ``order`` p have the ratio ρ = d₂ / d₁ ≈ 2^−p (0.25 for p = 2). The sequence *contracts at
+    the expected order* when 0 < ρ ≤ 2^(1−p) (the same sign, and an observed order of at least
+    p − 1); then the error of F_h is the geometric tail of the remaining differences,
+    |d₂| ρ̂ / (1 − ρ̂) with ρ̂ = max(ρ, 2^−p) (never below the two-mesh Richardson estimate
+    |d₂| / (2^p − 1)). Otherwise (a non-monotone or slowly converging sequence, e.g. 0.4919 /
+    0.4950 / 0.4932 N) the two-mesh estimate would understate the error: the estimate is
+    refused (``contracting`` False) and the error is the largest successive difference. With
+    fewer than three finite values nothing is shown: ``contracting`` False, error |d₂| from
+    two values (inf from one)."""
+    v = [float(x) for x in values]
+    if len(v) < 1 or not math.isfinite(v[-1]):
+        return MeshEstimate(v[-1] if v else math.nan, math.inf, False)
+    if len(v) < 3 or not all(math.isfinite(x) for x in v[-3:]):
+        two = len(v) >= 2 and math.isfinite(v[-2])
+        return MeshEstimate(v[-1], abs(v[-1] - v[-2]) if two else math.inf, False)
+    f4, f2, f1 = v[-3:]
+    d1, d2 = f2 - f4, f1 - f2
+    if d1 == 0.0 and d2 == 0.0:
+        return MeshEstimate(f1, 0.0, True, 0.0)
+    rho0 = 2.0 ** -order
+    rho = d2 / d1 if d1 != 0.0 else math.inf
+    if 0.0 < rho <= 2.0 * rho0:
+        r = max(rho, rho0)
+        return MeshEstimate(f1, abs(d2) * r / (1.0 - r), True, rho)
+    return MeshEstimate(f1, max(abs(d1), abs(d2)), False, rho)
 
 
 @dataclass

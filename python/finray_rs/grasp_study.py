@@ -48,10 +48,14 @@ class GraspCase:
     drawn_in: float = math.nan
     seconds: float = 0.0
     #: mesh error estimates (Richardson from the same case on half the elements per segment,
-    #: |F_h − F_2h| / 3; NaN when the coarse case failed): squeeze, hold, drawn-in
+    #: |F_h − F_2h| / 3; NaN when the coarse case failed): squeeze, drawn-in; the hold force's
+    #: from three meshes (a quarter as many elements too, :func:`finray_rs.grasp.three_mesh_error`)
     squeeze_mesh_error: float = math.nan
     hold_mesh_error: float = math.nan
     drawn_in_mesh_error: float = math.nan
+    #: did the hold force's three meshes contract at second order? (False: ``hold_mesh_error``
+    #: is the largest successive difference and the hold force is reported with ``!``)
+    hold_mesh_contracting: bool = False
     #: the mesh the numbers come from (elements per segment)
     elems_per_segment: int = 0
 
@@ -61,16 +65,19 @@ def grasp_case(study: str, label: str, params: dict, radius: float, height: floa
                target: float = FORCE_TARGET, max_pull: float = 10.0) -> GraspCase:
     """Close a mirrored gripper of ``FinRay(**params)`` on the cylinder and measure it.
 
-    The case runs on ``elems_per_segment`` and on half as many (the mesh error of the squeeze,
-    the hold force and the drawn-in distance: Richardson for second-order elements,
-    |F_h − F_2h| / 3). Where the squeeze's or the hold force's estimated error is above
-    ``target`` (relative; the hold force's search and step error counted too), the mesh is
-    doubled, up to ``max_elems`` (default: no refinement), and the finest pair is reported;
-    ``GraspCase.elems_per_segment`` says which mesh the numbers come from."""
+    The case runs on ``elems_per_segment``, on half and on a quarter as many: the mesh error
+    of the squeeze and the drawn-in distance is Richardson's for second-order elements from the
+    finest two, |F_h − F_2h| / 3; the hold force's comes from all three
+    (:func:`finray_rs.grasp.three_mesh_error`: where its successive differences do not contract
+    at second order, the largest of them, and the hold force misses its target). Where the
+    squeeze's or the hold force's estimated error is above ``target`` (relative; the hold
+    force's search and step error counted too), the mesh is doubled, up to ``max_elems``
+    (default: no refinement), and the finest meshes are reported; ``GraspCase.elems_per_segment``
+    says which mesh the numbers come from."""
     from . import FinRay
     from .contact import Circle
     from .errors import FinRayError
-    from .grasp import Gripper, grasp, hold_force
+    from .grasp import Gripper, grasp, hold_force, three_mesh_error
 
     t0 = time.perf_counter()
     case = GraspCase(study, label, radius, height, "ok")
@@ -90,15 +97,36 @@ def grasp_case(study: str, label: str, params: dict, radius: float, height: floa
         case.peak_pressure = float(closed.peak_pressure[-1])
         case.drawn_in = float(height - closed.pose[-1, 1])
 
-    def mesh_errors(closed, h, coarse, hc) -> None:
-        case.squeeze_mesh_error = abs(case.squeeze - float(coarse.squeeze[-1])) / 3
-        case.hold_mesh_error = abs(case.hold - hc.force) / 3
-        case.drawn_in_mesh_error = abs(case.drawn_in - float(height - coarse.pose[-1, 1])) / 3
+    #: the hold force per mesh (NaN: the case failed there), for its three-mesh error
+    holds: dict[int, float] = {}
+    runs: dict[int, tuple] = {}
+
+    def run_at(eps: int):
+        """The case on ``eps`` elements per segment (None where it fails), computed once."""
+        if eps not in runs:
+            try:
+                runs[eps] = run(eps)
+            except FinRayError:
+                runs[eps] = None
+            holds[eps] = math.nan if runs[eps] is None else runs[eps][1].force
+        return runs[eps]
+
+    def mesh_errors(eps: int) -> None:
+        coarse = run_at(eps // 2) if eps >= 2 else None
+        if eps >= 4:
+            run_at(eps // 4)
+        if coarse is not None:
+            case.squeeze_mesh_error = abs(case.squeeze - float(coarse[0].squeeze[-1])) / 3
+            case.drawn_in_mesh_error = abs(case.drawn_in - float(height - coarse[0].pose[-1, 1])) / 3
+        else:
+            case.squeeze_mesh_error = case.drawn_in_mesh_error = math.nan
+        est = three_mesh_error([holds.get(e, math.nan) for e in (eps // 4, eps // 2, eps)])
+        case.hold_mesh_error, case.hold_mesh_contracting = est.error, est.contracting
 
     def meets_target() -> bool:
-        hold_err = max(case.hold_error, case.hold_mesh_error)
         return (case.squeeze_mesh_error <= target * abs(case.squeeze)
-                and hold_err <= target * abs(case.hold))
+                and case.hold_mesh_contracting
+                and max(case.hold_error, case.hold_mesh_error) <= target * abs(case.hold))
 
     eps = elems_per_segment
     try:
@@ -107,23 +135,21 @@ def grasp_case(study: str, label: str, params: dict, radius: float, height: floa
         case.status = f"{type(e).__name__}: {e}"
         case.seconds = time.perf_counter() - t0
         return case
+    runs[eps], holds[eps] = fine, fine[1].force
     fill(eps, *fine)
-    if eps >= 2:
-        try:
-            mesh_errors(*fine, *run(max(1, eps // 2)))
-        except FinRayError:
-            pass
-    # refine while a force misses its target (a NaN estimate, the coarse case failed, refines too)
+    mesh_errors(eps)
+    # refine while a force misses its target (a NaN estimate, a coarse case failed, or a hold
+    # force whose meshes do not contract, refines too)
     while 2 * eps <= top and not meets_target():
         try:
             finer = run(2 * eps)
         except FinRayError as e:
             case.status = f"ok on {eps} elements per segment; {2 * eps} failed: {type(e).__name__}: {e}"
             break
-        coarse = fine
         fine, eps = finer, 2 * eps
+        runs[eps], holds[eps] = fine, fine[1].force
         fill(eps, *fine)
-        mesh_errors(*fine, *coarse)
+        mesh_errors(eps)
     case.seconds = time.perf_counter() - t0
     return case
 
@@ -167,15 +193,18 @@ def grasp_study_table(cases: Sequence[GraspCase]) -> str:
         lines.append(
             f"| {c.study} | {c.label} | {1e3 * c.radius:g} | {1e3 * c.height:g} | {c.elems_per_segment} | "
             f"{_force(c.squeeze, c.squeeze_mesh_error)} | "
-            f"{_force(c.hold, max(c.hold_error, c.hold_mesh_error) if math.isfinite(c.hold_mesh_error) else math.inf)} | "
+            f"{_hold(c)} | "
             f"{1e3 * c.contact_length:.2f} | {math.degrees(c.wrap_angle):.1f} | "
             f"{1e-3 * c.peak_pressure:.3f} | {1e3 * c.drawn_in:.2f} ± {_err(1e3 * c.drawn_in_mesh_error)} | "
             f"{_short(c.status)} |")
     lines += ["", "el/seg: the mesh of the numbers (a case is refined, doubling the elements per segment up to "
               "`--max-elems`, while its squeeze or hold force misses the target). "
               "± : the mesh error (Richardson from half the elements per segment, |F_h − F_2h| / 3; for the hold "
-              "force the larger of it and the search/step error); ? where the coarse case failed; ! where it is above "
-              f"the {100 * FORCE_TARGET:g} % target of a contact force (a larger `--max-elems`). Contact length, "
+              "force from three meshes, a quarter of the elements too, the larger of it and the search/step error); "
+              "? where a coarse case failed; ! where it is above "
+              f"the {100 * FORCE_TARGET:g} % target of a contact force (a larger `--max-elems`), and on a hold force "
+              "whose three meshes do not contract at second order (its ± is then the largest successive difference, "
+              "no convergence is shown). Contact length, "
               "wrap and peak pressure are shown without an error: the contact is often a point (length and wrap 0), "
               "and a line pressure's peak at a region's edge grows as the mesh is refined (docs/grasp.md)."]
     return "\n".join(lines)
@@ -188,6 +217,13 @@ def _short(status: str, n: int = 160) -> str:
 
 def _err(v: float) -> str:
     return "?" if not math.isfinite(v) else f"{v:.0e}"
+
+
+def _hold(c: GraspCase) -> str:
+    """The hold force's cell: ``!`` above the target or where its meshes do not contract."""
+    err = max(c.hold_error, c.hold_mesh_error) if math.isfinite(c.hold_mesh_error) else math.inf
+    text = _force(c.hold, err)
+    return text if text.endswith("!") or c.hold_mesh_contracting else text + " !"
 
 
 def _force(value: float, error: float) -> str:

@@ -264,6 +264,9 @@ pub(super) struct Candidate {
     pub free: [usize; 6],
     /// first unknown of the body's pose among the bodies' unknowns (free bodies)
     pub pose_dof: Option<usize>,
+    /// are `gap`'s derivatives and `slip` evaluated? (Not for a point open and carrying no
+    /// force: only its gap's value is.)
+    pub derivatives: bool,
 }
 
 /// The candidates at one state and the smallest gap to each body.
@@ -595,6 +598,11 @@ impl<'m> ContactProblem<'m> {
                 }
                 let far =
                     2.0 * els[self.surface.elements[k0].element].geometry.l0 + self.kins[k0].offset;
+                // (a node whose gap is surely beyond `far` is skipped below anyway: its bound
+                // spares the slopes' skin kinematics)
+                if self.node_gap_bound(b, node, self.kins[k0].offset, state, poses) > far {
+                    continue;
+                }
                 let mut falling: Option<(usize, usize, f64)> = None;
                 let mut gap = f64::INFINITY;
                 for (k, e) in self.elements_at(node) {
@@ -783,14 +791,33 @@ impl<'m> ContactProblem<'m> {
     ) -> Candidates {
         let mut list = Vec::new();
         let mut min_gaps = vec![f64::INFINITY; self.bodies.len()];
+        // far surface nodes screened out by their bound (body, node, bound): their exact gaps
+        // are evaluated below only where one could be a body's smallest gap
+        let mut screened: Vec<(usize, usize, f64)> = Vec::new();
         let els = self.model.elements();
+        let far_of = |k: usize| {
+            2.0 * els[self.surface.elements[k].element].geometry.l0 + self.kins[k].offset
+        };
         let mut push = |body: usize, site: Site, k: usize, xi: f64| {
             let b = &self.bodies[body].body;
             let kin = &self.kins[k];
             // a point farther from the body than its element's length, carrying no force, is
             // no candidate for this iteration (its gap is still counted)
-            let far = 2.0 * els[self.surface.elements[k].element].geometry.l0 + kin.offset;
+            let far = far_of(k);
             if lam.get(body, site) == [0.0, 0.0] {
+                if let Site::Node(j) = site {
+                    let bound = self.node_gap_bound(
+                        body,
+                        self.surface.nodes[j].0,
+                        kin.offset,
+                        state,
+                        poses,
+                    );
+                    if bound > far {
+                        screened.push((body, j, bound));
+                        return;
+                    }
+                }
                 let p = self.element_dofs(k, state);
                 let g = b.distance_at(&poses[body], kin.position(&p, xi)).phi;
                 if g > far {
@@ -798,9 +825,10 @@ impl<'m> ContactProblem<'m> {
                     return;
                 }
                 // Open and carrying no force, it cannot enter the contact set this iteration
-                // (that needs g < 0): its gap's derivatives are not needed (a free body's
-                // candidates may enter open, when the body touches nothing yet)
-                if g > 0.0 && self.free_slot[body].is_none() {
+                // (that needs g < 0): its gap's derivatives are not needed. (A free body's
+                // candidates may enter open, when the body touches nothing yet: the Newton
+                // iteration evaluates them then, see `with_derivatives`.)
+                if g > 0.0 {
                     min_gaps[body] = min_gaps[body].min(g);
                     let mut gap = Scalar::zero();
                     gap.v = g;
@@ -813,6 +841,7 @@ impl<'m> ContactProblem<'m> {
                         slip: None,
                         free: self.element_free(k),
                         pose_dof: None,
+                        derivatives: false,
                     });
                     return;
                 }
@@ -832,6 +861,7 @@ impl<'m> ContactProblem<'m> {
                 slip,
                 free: self.element_free(k),
                 pose_dof: self.free_slot[body].map(|s| 3 * s),
+                derivatives: true,
             });
         };
         for b in 0..self.bodies.len() {
@@ -842,7 +872,45 @@ impl<'m> ContactProblem<'m> {
         for (i, sp) in lam.points.iter().enumerate() {
             push(sp.body, Site::Point(i), sp.k, sp.xi);
         }
+        // the exact gaps of the screened nodes that could be a body's smallest, nearest first
+        screened.sort_by(|a, b| a.2.total_cmp(&b.2));
+        for &(body, j, bound) in &screened {
+            if bound < min_gaps[body] {
+                let (_, k, end) = self.surface.nodes[j];
+                let p = self.element_dofs(k, state);
+                let x = self.kins[k].position(&p, end as f64);
+                let g = self.bodies[body].body.distance_at(&poses[body], x).phi;
+                min_gaps[body] = min_gaps[body].min(g);
+            }
+        }
         Candidates { list, min_gaps }
+    }
+
+    /// `c` with its gap's and slip's derivatives (a candidate listed without them, open and
+    /// carrying no force, that enters the contact set).
+    fn with_derivatives(
+        &self,
+        c: &Candidate,
+        state: &[f64],
+        poses: &[Pose],
+        reference: &Reference,
+        lam: &Multipliers,
+    ) -> Candidate {
+        if c.derivatives {
+            return *c;
+        }
+        let project = match c.site {
+            Site::Point(i) => self.projected(&lam.points[i]),
+            Site::Node(_) => false,
+        };
+        let (gap, slip) = self.evaluate(c.body, c.k, c.xi, project, state, poses, reference);
+        Candidate {
+            gap,
+            slip,
+            pose_dof: self.free_slot[c.body].map(|s| 3 * s),
+            derivatives: true,
+            ..*c
+        }
     }
 
     /// Newton on equilibrium and the contact conditions at travel `t`, from `state`, the
@@ -876,7 +944,7 @@ impl<'m> ContactProblem<'m> {
             let fint_floor = assemble_with_floor(model, state, &mut ws.fint, &mut ws.values);
             ws.assembled = false;
             let Candidates {
-                list: cands,
+                list: mut cands,
                 min_gaps,
             } = self.candidates(state, poses, reference, lam);
             // The contact set. After a few changes it switches to hysteresis within the
@@ -960,8 +1028,10 @@ impl<'m> ContactProblem<'m> {
                     return Err(StepFailure::Unheld { body: b });
                 }
                 let near = min_gaps[b] + gap_tol + 1e-9 * min_gaps[b].abs();
-                for (i, c) in cands.iter().enumerate() {
-                    if c.body == b && c.gap.v <= near {
+                for i in 0..cands.len() {
+                    if cands[i].body == b && cands[i].gap.v <= near {
+                        cands[i] = self.with_derivatives(&cands[i], state, poses, reference, lam);
+                        let c = &cands[i];
                         let st = if c.slip.is_some() {
                             lam.status(c.body, c.site)
                         } else {

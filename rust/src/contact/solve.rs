@@ -81,6 +81,11 @@ pub struct ContactControl {
     /// farther is a jump (Newton carried the skin across a body, or the path snapped) and is
     /// cut; at the smallest step the solve stops
     pub max_jump: f64,
+    /// If positive: end the path (as a success) at the first state after the start where the
+    /// grasp lets go: every loaded contact point slides, |λₜ| ≥ (1 − `stop_at_slip`) μ λₙ, or
+    /// the tangent has more negative eigenvalues than at the start (a limit point passed).
+    /// The hold-force search needs the path only up to there. 0: off
+    pub stop_at_slip: f64,
 }
 
 impl Default for ContactControl {
@@ -94,6 +99,7 @@ impl Default for ContactControl {
             min_step: 1e-6,
             max_states: 100_000,
             max_jump: 20.0,
+            stop_at_slip: 0.0,
         }
     }
 }
@@ -128,6 +134,12 @@ impl ContactControl {
         }
         if !(self.max_jump > 0.0) {
             return bad(format!("max_jump must be > 0, got {}", self.max_jump));
+        }
+        if !(self.stop_at_slip.is_finite() && (0.0..1.0).contains(&self.stop_at_slip)) {
+            return bad(format!(
+                "stop_at_slip must be in [0, 1), got {}",
+                self.stop_at_slip
+            ));
         }
         if self.max_states < 2 {
             return bad("max_states must be at least 2".into());
@@ -388,6 +400,23 @@ impl<'m> ContactProblem<'m> {
         Ok(self)
     }
 
+    /// A lower bound of the skin's gap to body `b` at model node `node` [m]: the body's
+    /// distance to the node's current position less the skin offset `offset` (the skin point
+    /// at an element's end lies `offset` from its node, and φ is 1-Lipschitz). Cheap: no
+    /// skin kinematics; it screens out the far nodes before their exact gaps are evaluated.
+    pub(super) fn node_gap_bound(
+        &self,
+        b: usize,
+        node: usize,
+        offset: f64,
+        state: &[f64],
+        poses: &[Pose],
+    ) -> f64 {
+        let x0 = self.model.nodes()[node];
+        let x = [x0[0] + state[3 * node], x0[1] + state[3 * node + 1]];
+        self.bodies[b].body.distance_at(&poses[b], x).phi - offset
+    }
+
     pub(super) fn element_free(&self, k: usize) -> [usize; 6] {
         self.model
             .element_free_index(self.surface.elements[k].element)
@@ -413,11 +442,21 @@ impl<'m> ContactProblem<'m> {
             for k in 0..self.surface.elements.len() {
                 let p = self.element_dofs(k, state);
                 let kin = &self.kins[k];
-                let l0 = els[self.surface.elements[k].element].geometry.l0;
+                let el = &els[self.surface.elements[k].element];
+                let l0 = el.geometry.l0;
                 // φ is 1-Lipschitz and a skin point moves less than ~1.5 L0 along the element:
                 // an element whose end gaps both exceed that has no closer interior point.
+                // (The nodes' bounds first: they screen out the far elements without the skin
+                // kinematics; an element they keep gets the exact test.)
+                let reach = 1.5 * l0 + kin.offset;
+                let bounds = el
+                    .nodes
+                    .map(|n| self.node_gap_bound(b, n, kin.offset, state, poses));
+                if bounds[0].min(bounds[1]) > reach {
+                    continue;
+                }
                 let ends = [0.0, 1.0].map(|xi| kin.gap_along(&p, xi, &mb.body, &pose).v);
-                if ends[0].min(ends[1]) > 1.5 * l0 + kin.offset {
+                if ends[0].min(ends[1]) > reach {
                     continue;
                 }
                 let Some((xi, g)) = kin.interior_minimum(&p, &mb.body, &pose) else {
@@ -743,6 +782,9 @@ impl<'m> ContactProblem<'m> {
                     if its <= (ctl.newton.max_iter / 4).max(4) {
                         h = (h * 1.5).min(step0);
                     }
+                    if ctl.stop_at_slip > 0.0 && self.lets_go(&path, ctl.stop_at_slip) {
+                        break;
+                    }
                 }
                 Err(e) => {
                     lam = saved;
@@ -757,6 +799,28 @@ impl<'m> ContactProblem<'m> {
         }
         path.n_factorizations = ws.n_factorizations;
         Ok(path)
+    }
+
+    /// Does the last state of `path` let the grasp go (see [`ContactControl::stop_at_slip`]):
+    /// more negative eigenvalues than the first state, or every loaded contact point at its
+    /// friction bound to the relative `rtol` (a frictionless point counts as sliding)?
+    fn lets_go(&self, path: &ContactPath, rtol: f64) -> bool {
+        let (Some(&neg), Some(&neg0)) = (
+            path.negative_eigenvalues.last(),
+            path.negative_eigenvalues.first(),
+        ) else {
+            return false;
+        };
+        if neg > neg0 {
+            return true;
+        }
+        let points = path.contacts.last().map_or(&[][..], |c| &c[..]);
+        let mut loaded = points.iter().filter(|p| p.force > 0.0).peekable();
+        loaded.peek().is_some()
+            && loaded.all(|p| {
+                let mu = self.bodies[p.body].body.friction;
+                p.tangential_force.abs() >= (1.0 - rtol) * mu * p.force
+            })
     }
 
     /// The error a step that failed at its smallest size ends the path with.

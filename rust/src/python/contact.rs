@@ -208,7 +208,7 @@ fn path_dict<'py>(
 /// `(kind, message)` with kind "contact", "convergence", "input" or "options"; `path` holds
 /// the converged states either way (the Python wrapper raises).
 #[pyfunction]
-#[pyo3(signature = (model, elements, sides, offsets, bodies, travel, steps, tol, tol_disp, max_iter, tol_gap, skin_tol, min_step, max_states, thickness=None, base=None, max_jump=20.0, prescribed=Vec::new(), start=None, start_nodes=None, start_points=None))]
+#[pyo3(signature = (model, elements, sides, offsets, bodies, travel, steps, tol, tol_disp, max_iter, tol_gap, skin_tol, min_step, max_states, thickness=None, base=None, max_jump=20.0, prescribed=Vec::new(), start=None, start_nodes=None, start_points=None, stop_at_slip=0.0))]
 #[allow(clippy::too_many_arguments)]
 fn solve_contact<'py>(
     py: Python<'py>,
@@ -233,6 +233,7 @@ fn solve_contact<'py>(
     start: Option<PyReadonlyArray1<'py, f64>>,
     start_nodes: Option<PyReadonlyArray2<'py, f64>>,
     start_points: Option<PyReadonlyArray2<'py, f64>>,
+    stop_at_slip: f64,
 ) -> PyResult<ContactResult<'py>> {
     let model = model.get().inner.clone();
     let sides = sides.as_slice()?;
@@ -310,6 +311,7 @@ fn solve_contact<'py>(
         min_step,
         max_states,
         max_jump,
+        stop_at_slip,
     };
     let thickness: Option<Vec<f64>> = match thickness {
         Some(t) => Some(t.as_slice()?.to_vec()),
