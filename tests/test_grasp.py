@@ -346,7 +346,7 @@ def test_a_hold_force_whose_meshes_do_not_contract_is_marked_in_the_reports():
     holds = {2: 0.4919, 4: 0.4950, 8: 0.4932}
     text = _hold_mesh_text(three_mesh_error([holds[e] for e in (2, 4, 8)]), holds, 8)
     assert " !" in text and "do not contract" in text and "3.1e-03" in text
-    ok = {2: 2.0 + 0.3 * 16, 4: 2.0 + 0.3 * 4, 8: 2.3}
+    ok = {2: 2.0 + 1e-4 * 16, 4: 2.0 + 1e-4 * 4, 8: 2.0 + 1e-4}  # F* + c h², error 5e-5 relative
     assert " !" not in _hold_mesh_text(three_mesh_error([ok[e] for e in (2, 4, 8)]), ok, 8)
     # a study case: tiny errors, but no convergence shown -> "!"
     case = GraspCase("s", "d", 0.01, 0.0288, "ok", hold=0.4932, hold_error=1e-5, hold_mesh_error=1e-5,

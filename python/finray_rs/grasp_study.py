@@ -99,16 +99,17 @@ def grasp_case(study: str, label: str, params: dict, radius: float, height: floa
 
     #: the hold force per mesh (NaN: the case failed there), for its three-mesh error
     holds: dict[int, float] = {}
-    runs: dict[int, tuple] = {}
+    runs: dict[int, tuple | None] = {}
 
     def run_at(eps: int):
         """The case on ``eps`` elements per segment (None where it fails), computed once."""
         if eps not in runs:
             try:
-                runs[eps] = run(eps)
+                done = run(eps)
             except FinRayError:
-                runs[eps] = None
-            holds[eps] = math.nan if runs[eps] is None else runs[eps][1].force
+                runs[eps], holds[eps] = None, math.nan
+            else:
+                runs[eps], holds[eps] = done, done[1].force
         return runs[eps]
 
     def mesh_errors(eps: int) -> None:
