@@ -17,7 +17,7 @@ import time
 
 import finray_rs as fr
 from finray_rs.contact import Circle
-from finray_rs.grasp import Gripper, grasp, hold_force
+from finray_rs.grasp import Gripper, grasp, hold_force, three_mesh_error
 
 
 def case(eps: int):
@@ -55,6 +55,12 @@ def main() -> None:
         dh = abs(h.force - fine[2].force) / fine[2].force
         print(f"| {eps} | {1e3 * tc:.0f} | {len(closed)} | {closed.solution.n_iterations} | {closed.squeeze[-1]:.4f} | "
               f"{ds:.1e} | {1e3 * th:.0f} | {h.force:.4f} ± {h.error:.1e} | {dh:.1e} |")
+    if len(ok) >= 3:
+        # the rule `finray grasp` applies (docs/grasp.md): the finest three meshes
+        est = three_mesh_error([r[2].force for r in ok[-3:]])
+        state = "contracting" if est.contracting else "not contracting at second order: refused, marked !"
+        print(f"\nhold force, three-mesh estimate ({'/'.join(str(r[0]) for r in ok[-3:])} el/seg): "
+              f"{est.value:.4f} ± {est.error:.1e} N (ratio {est.ratio:.2f}, {state})")
 
 
 if __name__ == "__main__":
