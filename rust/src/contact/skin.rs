@@ -1,14 +1,19 @@
 //! The finger's contact surfaces: a member's skin, offset from its centerline, and the gap
 //! between a skin point and a rigid body with its exact derivatives.
 //!
-//! Inside a co-rotational element the centerline is the chord plus the cubic (Hermite)
-//! transverse deflection of the local end rotations, v(ξ) = L (θ₁ N₁(ξ) + θ₂ N₂(ξ)) with
-//! N₁ = ξ(1 − ξ)², N₂ = −ξ²(1 − ξ), and its slope ψ(ξ) = θ₁ N₁′ + θ₂ N₂′ turns the normal. The
-//! skin point at ξ ∈ [0, 1] is the centerline point moved by `side · offset` along the turned
-//! left normal (side = +1: the left of the element's node-1 → node-2 direction). At a node
-//! (ξ = 0 or 1) the skin normal is the node's own rotation, so neighbouring elements agree.
-//! The gap is φ(skin point), φ the body's signed distance; its gradient and Hessian with
-//! respect to the six element dofs and ξ come from forward-mode AD ([`D2`]).
+//! Inside a co-rotational element the skin follows the element's own local displacement
+//! field ([`local_field`]): the chord, plus the transverse deflection v(ξ) of the local end
+//! rotations θ₁, θ₂, plus the offset along the cross-section turned by the section rotation
+//! ψ(ξ). For an Euler–Bernoulli element v is the Hermite cubic and ψ its slope; for a
+//! shear-flexible (Timoshenko) element, shear parameter Φ = 12EI/(κGA L0²) as in
+//! [`crate::element`], v is the interdependent cubic of the Timoshenko element and ψ its
+//! quadratic section rotation (the field whose end moments are the element's local bending
+//! law). The skin point at ξ ∈ [0, 1] is the centerline point moved by `side · offset` along
+//! the section's left normal (side = +1: the left of the element's node-1 → node-2
+//! direction). At a node (ξ = 0 or 1) the section rotation is the node's own rotation, so
+//! neighbouring elements agree. The gap is φ(skin point), φ the body's signed distance; its
+//! gradient and Hessian with respect to the six element dofs and ξ come from forward-mode AD
+//! ([`D2`]).
 
 use super::dual::D2;
 use super::shapes::{Body, Pose};
@@ -191,15 +196,10 @@ impl SkinKinematics {
             [false, false] => {}
         }
         let xi = v[6];
-        let one_m = xi.scale(-1.0).add_const(1.0);
-        let n1 = xi * one_m * one_m;
-        let n2 = -(xi * xi * one_m);
-        let dn1 = one_m * xi.scale(-3.0).add_const(1.0);
-        let dn2 = xi * xi.scale(3.0).add_const(-2.0);
-        let defl = l * (t1 * n1 + t2 * n2);
-        let psi = t1 * dn1 + t2 * dn2;
+        let (v_l, psi) = local_field(t1, t2, xi, D2::constant(phi));
+        let defl = l * v_l;
         let (cp, sp) = (psi.cos(), psi.sin());
-        // tangent t = R(ψ)(c, s); left normal (−t_y, t_x)
+        // the section's direction t = R(ψ)(c, s); its left normal (−t_y, t_x)
         let ty = s * cp + c * sp;
         let tx = c * cp - s * sp;
         let k = self.side * self.offset;
@@ -347,6 +347,38 @@ impl SkinKinematics {
     }
 }
 
+/// The local field of a co-rotational beam element at ξ ∈ [0, 1] from its local end
+/// rotations θ₁, θ₂ (zero end deflections: the chord carries the rigid motion): the transverse
+/// deflection v/L and the section rotation ψ, for shear parameter Φ = 12EI/(κGA L0²)
+/// (0: Euler–Bernoulli). The interdependent interpolation of the Timoshenko element (the exact
+/// solution of the unloaded element, constant shear force, linear moment):
+///
+/// ```text
+///   v/L = ξ(1 − ξ) [θ₁ (1 − ξ + Φ/2) − θ₂ (ξ + Φ/2)] / (1 + Φ)
+///   ψ   = θ₁ + [−(4 + Φ) θ₁ + (Φ − 2) θ₂] ξ/(1 + Φ) + 3 (θ₁ + θ₂) ξ²/(1 + Φ)
+/// ```
+///
+/// Its end moments EI ψ′ are the element's local bending law
+/// `EI/(L0(1+Φ)) [[4+Φ, 2−Φ], [2−Φ, 4+Φ]]` ([`crate::element`]); at Φ = 0 v is the Hermite
+/// cubic L(θ₁ ξ(1 − ξ)² − θ₂ ξ²(1 − ξ)) and ψ its slope. Φ is a [`D2`] for the design
+/// sensitivities (EI, κGA and L0 depend on the design).
+pub(crate) fn local_field<const N: usize>(
+    t1: D2<N>,
+    t2: D2<N>,
+    xi: D2<N>,
+    phi: D2<N>,
+) -> (D2<N>, D2<N>) {
+    let r = phi.add_const(1.0).recip();
+    let half_phi = phi.scale(0.5);
+    let one_m = xi.scale(-1.0).add_const(1.0);
+    let bubble = xi * one_m;
+    let v_l = bubble * r * (t1 * (one_m + half_phi) - t2 * (xi + half_phi));
+    let b = (phi.add_const(-2.0) * t2 - phi.add_const(4.0) * t1) * r;
+    let c = (t1 + t2).scale(3.0) * r;
+    let psi = t1 + xi * (b + c * xi);
+    (v_l, psi)
+}
+
 /// g = φ(x(·)): chain rule through the body's signed distance (value, normal, Hessian).
 fn compose<const N: usize>(x: &[D2<N>; 2], body: &Body, pose: &Pose) -> D2<N> {
     let d = body.distance_at(pose, [x[0].v, x[1].v]);
@@ -370,7 +402,7 @@ fn compose<const N: usize>(x: &[D2<N>; 2], body: &Body, pose: &Pose) -> D2<N> {
 mod tests {
     use super::*;
     use crate::contact::shapes::Shape;
-    use crate::element::Section;
+    use crate::element::{Releases, Section};
 
     fn kin() -> SkinKinematics {
         SkinKinematics {
@@ -451,6 +483,126 @@ mod tests {
                     "h[{i}][{j}] {} vs {fd}",
                     d.h[i][j]
                 );
+            }
+        }
+    }
+
+    /// A shear-flexible element (Φ ≈ 2.9, one end released or none).
+    fn timoshenko_kin(releases: Releases) -> SkinKinematics {
+        let mut k = kin();
+        k.section = Section {
+            ea: 1e3,
+            ei: 1e-2,
+            gas: 5.0,
+        };
+        k.releases = releases;
+        k
+    }
+
+    /// The skin's local field of a Timoshenko element is the element's own: zero end
+    /// deflections, section rotations θᵢ at the ends, end moments EI ψ′/L0 equal to the
+    /// element's local bending law (`element::local_state`), and a constant shear force
+    /// κGA (v′ − ψ) = −EI ψ″/L0² (dM/dx = −V, no load along the element).
+    #[test]
+    fn timoshenko_field_is_the_elements_own() {
+        let sec = Section {
+            ea: 1e3,
+            ei: 1e-2,
+            gas: 5.0,
+        };
+        let g = Geometry::new([0.0, 0.0], [0.09, 0.0]);
+        let phi = sec.shear_parameter(g.l0);
+        assert!(phi > 1.0, "Φ = {phi}");
+        let (t1, t2) = (0.013, -0.021);
+        let p = [0.0, 0.0, t1, 0.0, 0.0, t2];
+        let ls = crate::element::local_state(&g, &sec, [false, false], &p);
+        let field = |xi: f64| {
+            local_field(
+                D2::<1>::constant(t1),
+                D2::<1>::constant(t2),
+                D2::<1>::variable(xi, 0),
+                D2::constant(phi),
+            )
+        };
+        let (v0, p0) = field(0.0);
+        let (v1, p1) = field(1.0);
+        assert!(v0.v.abs() < 1e-18 && v1.v.abs() < 1e-18);
+        assert!((p0.v - t1).abs() < 1e-15 && (p1.v - t2).abs() < 1e-15);
+        // end moments on the element: M1 = −EI ψ′(0)/L0, M2 = EI ψ′(1)/L0
+        let m1 = -sec.ei * p0.g[0] / g.l0;
+        let m2 = sec.ei * p1.g[0] / g.l0;
+        assert!(
+            (m1 - ls.m[0]).abs() < 1e-12 * ls.m[0].abs(),
+            "{m1} vs {}",
+            ls.m[0]
+        );
+        assert!(
+            (m2 - ls.m[1]).abs() < 1e-12 * ls.m[1].abs(),
+            "{m2} vs {}",
+            ls.m[1]
+        );
+        for xi in [0.0, 0.3, 0.71, 1.0] {
+            let (v, ps) = field(xi);
+            // v is v/L: dv/dx = dv_l/dξ; ψ″ over x is ψ_ξξ/L0²
+            let shear = sec.gas * (v.g[0] - ps.v);
+            let dm = -sec.ei * ps.h[0][0] / (g.l0 * g.l0);
+            assert!(
+                (shear - dm).abs() < 1e-12 * dm.abs(),
+                "ξ={xi}: {shear} vs {dm}"
+            );
+        }
+        // Φ = 0: the Hermite cubic and its slope
+        let (v, ps) = local_field(
+            D2::<1>::constant(t1),
+            D2::<1>::constant(t2),
+            D2::<1>::variable(0.3, 0),
+            D2::constant(0.0),
+        );
+        let hermite = t1 * 0.3 * 0.7 * 0.7 - t2 * 0.09 * 0.7;
+        assert!((v.v - hermite).abs() < 1e-17 && (v.g[0] - ps.v).abs() < 1e-16);
+    }
+
+    #[test]
+    fn timoshenko_gap_derivatives_match_finite_differences() {
+        let body = Body::new(Shape::Circle { radius: 0.01 }, Pose::default(), 0.0).unwrap();
+        let pose = Pose {
+            x: 0.085,
+            y: 0.24,
+            angle: 0.0,
+        };
+        let p = [1e-3, -2e-3, 0.3, 2e-3, 1e-3, -0.2];
+        for rel in [[false, false], [true, false], [false, true]] {
+            let k = timoshenko_kin(rel);
+            // the shear-flexible skin differs from the cubic one
+            let mut eb = k;
+            eb.section.gas = f64::INFINITY;
+            let (a, b) = (k.position(&p, 0.37), eb.position(&p, 0.37));
+            assert!((a[0] - b[0]).hypot(a[1] - b[1]) > 1e-4, "{rel:?}");
+            let xi = 0.37;
+            let d = k.gap(&p, xi, &body, &pose);
+            let x0 = [p[0], p[1], p[2], p[3], p[4], p[5], xi];
+            let e = 1e-6;
+            let at =
+                |q: &[f64; 7]| k.gap(&[q[0], q[1], q[2], q[3], q[4], q[5]], q[6], &body, &pose);
+            for i in 0..7 {
+                let (mut a, mut b) = (x0, x0);
+                a[i] += e;
+                b[i] -= e;
+                let (ga, gb) = (at(&a), at(&b));
+                let fd = (ga.v - gb.v) / (2.0 * e);
+                assert!(
+                    (d.g[i] - fd).abs() < 1e-8,
+                    "{rel:?} g[{i}] {} vs {fd}",
+                    d.g[i]
+                );
+                for j in 0..7 {
+                    let fd = (ga.g[j] - gb.g[j]) / (2.0 * e);
+                    assert!(
+                        (d.h[i][j] - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                        "{rel:?} h[{i}][{j}] {} vs {fd}",
+                        d.h[i][j]
+                    );
+                }
             }
         }
     }

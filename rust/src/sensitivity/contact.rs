@@ -61,7 +61,7 @@ use crate::contact::dual::D2;
 use crate::contact::measure::{measure, to_body};
 use crate::contact::sensing::{pseudo_inverse, Scene, SensedState, SensingOptions, Unknown, Work};
 use crate::contact::shapes::{Body, Pose, Shape};
-use crate::contact::skin::{SkinElement, Surface};
+use crate::contact::skin::{local_field, SkinElement, Surface};
 use crate::contact::solve::{Motion, MovingBody};
 use crate::control::Workspace;
 use crate::error::{Error, Result};
@@ -112,7 +112,8 @@ pub struct PressForceSensitivity {
 }
 
 /// The skin point of an element over D2 numbers with the design entering through the node
-/// coordinates `x1`, `x2`, the section (EI, κGA: the shear parameter of a released end) and
+/// coordinates `x1`, `x2`, the section (EI, κGA: the shear parameter Φ of the element's field and
+/// of a released end) and
 /// the skin offset (the same kinematics as [`crate::contact::skin::SkinKinematics::point`],
 /// the undeformed geometry computed from the D2 node positions).
 #[allow(clippy::too_many_arguments)]
@@ -147,13 +148,14 @@ fn skin_point<const N: usize>(
     };
     let mut t1 = wrap(v[2] - alpha);
     let mut t2 = wrap(v[5] - alpha);
+    // Φ = 12 EI/(κGA L0²) (0 for an Euler–Bernoulli element, κGA = ∞): the released end's
+    // rotation and the shear-flexible element's own field depend on it
+    let phi = if gas.v.is_finite() {
+        (ei * (gas * l0 * l0).recip()).scale(12.0)
+    } else {
+        D2::constant(0.0)
+    };
     if releases != [false, false] {
-        // φ = 12 EI/(κGA L0²) (0 for an Euler–Bernoulli element, κGA = ∞)
-        let phi = if gas.v.is_finite() {
-            (ei * (gas * l0 * l0).recip()).scale(12.0)
-        } else {
-            D2::constant(0.0)
-        };
         let ratio = (phi.scale(-1.0).add_const(2.0)) * phi.add_const(4.0).recip();
         match releases {
             [true, false] => t1 = -(t2 * ratio),
@@ -165,13 +167,8 @@ fn skin_point<const N: usize>(
         }
     }
     let xi = v[6];
-    let one_m = xi.scale(-1.0).add_const(1.0);
-    let n1 = xi * one_m * one_m;
-    let n2 = -(xi * xi * one_m);
-    let dn1 = one_m * xi.scale(-3.0).add_const(1.0);
-    let dn2 = xi * xi.scale(3.0).add_const(-2.0);
-    let defl = l * (t1 * n1 + t2 * n2);
-    let psi = t1 * dn1 + t2 * dn2;
+    let (v_l, psi) = local_field(t1, t2, xi, phi);
+    let defl = l * v_l;
     let (cp, sp) = (psi.cos(), psi.sin());
     let ty = s * cp + c * sp;
     let tx = c * cp - s * sp;
@@ -718,6 +715,75 @@ mod tests {
                         < 1e-10 * (1.0 + want.h[i][j].abs())
                 );
             }
+        }
+    }
+
+    /// The same for shear-flexible elements (the skin is the Timoshenko element's field),
+    /// and the design derivative through κGA and EI (which move the skin through Φ) against
+    /// a central difference of the contact kinematics.
+    #[test]
+    fn design_skin_point_of_a_timoshenko_element() {
+        let d = FinRayDesign::new(&FinRayParams::default()).unwrap();
+        let v = d.initial_values();
+        let mut model = d.model(&v).unwrap();
+        let surface = contact_side_surface(&model).unwrap();
+        let se = surface.elements[5];
+        let sec = model.elements()[se.element].section;
+        // κGA with Φ ≈ 1 on this element
+        let l0 = model.elements()[se.element].geometry.l0;
+        let gas = 12.0 * sec.ei / (l0 * l0);
+        model
+            .set_shear_rigidity(&vec![gas; model.n_elements()])
+            .unwrap();
+        let body = Body::new(Shape::Circle { radius: 0.01 }, Pose::default(), 0.0).unwrap();
+        let pose = Pose {
+            x: -0.0105,
+            y: 0.03,
+            angle: 0.1,
+        };
+        let p6 = [1e-3, -2e-4, 0.05, 1.4e-3, -1e-4, 0.08];
+        let kin = SkinKinematics::new(&model, &se);
+        let want = kin.gap(&p6, 0.37, &body, &pose);
+        let got = point_gap(&model, &se, &p6, 0.37, &body, &pose, None);
+        assert!((want.v - got.v).abs() < 1e-15);
+        let idx = |i: usize| if i < 6 { i } else { XI };
+        for i in 0..7 {
+            assert!((want.g[i] - got.g[idx(i)]).abs() < 1e-13);
+            for j in 0..7 {
+                assert!(
+                    (want.h[i][j] - got.h[idx(i)][idx(j)]).abs()
+                        < 1e-10 * (1.0 + want.h[i][j].abs())
+                );
+            }
+        }
+        // a field changing κGA and EI of the element (the offset follows EI)
+        let (n, m) = (model.n_nodes(), model.n_elements());
+        let mut f = DesignField::zero("shear", n, m);
+        f.dga[se.element] = 0.3 * gas;
+        f.dei[se.element] = 0.2 * sec.ei;
+        let got = point_gap(&model, &se, &p6, 0.37, &body, &pose, Some((&f, [0.0; 3])));
+        let at = |t: f64| {
+            let mut k = kin;
+            k.section.gas = gas + t * f.dga[se.element];
+            k.section.ei = sec.ei + t * f.dei[se.element];
+            k.offset = se.offset * (k.section.ei / sec.ei).sqrt();
+            k.gap(&p6, 0.37, &body, &pose)
+        };
+        let e = 1e-6;
+        let (a, b) = (at(e), at(-e));
+        let fd = (a.v - b.v) / (2.0 * e);
+        assert!(fd.abs() > 1e-6, "the field moves the skin: {fd}");
+        assert!(
+            (got.g[DESIGN] - fd).abs() < 1e-8 * fd.abs().max(1e-3),
+            "{} vs {fd}",
+            got.g[DESIGN]
+        );
+        for i in 0..6 {
+            let fd = (a.g[i] - b.g[i]) / (2.0 * e);
+            assert!(
+                (got.h[DESIGN][i] - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                "{i}"
+            );
         }
     }
 
