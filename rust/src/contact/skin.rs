@@ -368,9 +368,20 @@ pub(crate) fn local_field<const N: usize>(
     xi: D2<N>,
     phi: D2<N>,
 ) -> (D2<N>, D2<N>) {
+    let one_m = xi.scale(-1.0).add_const(1.0);
+    if phi.v == 0.0 {
+        // Euler–Bernoulli (Φ ≡ 0: κGA = ∞): the Hermite shape functions N₁ = ξ(1 − ξ)²,
+        // N₂ = −ξ²(1 − ξ) and their slopes, evaluated as they always were (the same bits: a
+        // path through a neutral equilibrium, e.g. a free frictionless object between two
+        // fingers, follows the last bit of the skin)
+        let n1 = xi * one_m * one_m;
+        let n2 = -(xi * xi * one_m);
+        let dn1 = one_m * xi.scale(-3.0).add_const(1.0);
+        let dn2 = xi * xi.scale(3.0).add_const(-2.0);
+        return (t1 * n1 + t2 * n2, t1 * dn1 + t2 * dn2);
+    }
     let r = phi.add_const(1.0).recip();
     let half_phi = phi.scale(0.5);
-    let one_m = xi.scale(-1.0).add_const(1.0);
     let bubble = xi * one_m;
     let v_l = bubble * r * (t1 * (one_m + half_phi) - t2 * (xi + half_phi));
     let b = (phi.add_const(-2.0) * t2 - phi.add_const(4.0) * t1) * r;
