@@ -15,9 +15,9 @@ meshes (an object not yet touching) is exact.
 Measured (``finray solve examples/press_cylinder.toml``, a 10 mm cylinder pressed 10 mm into
 the default finger at C2 in 4 steps): the paper model (the default of a scene with objects)
 meets the target on 16 elements per segment, every |F|, Fx and Fy. Contact on the joint model
-(``--model joint``) is not converged yet (docs/accuracy.md: Fy of its Timoshenko elements does
-not converge, because the contact skin is the Euler–Bernoulli cubic of the end rotations, and
-the contact path's step control can collapse; both in rust/src/contact/).
+(``--model joint``) meets it on every |F| and Fx; Fy at 7.5 mm scatters (docs/accuracy.md: a
+point force kinks a shear-flexible centerline by F/κGA, a contact region of F·R/κGA that no
+practical mesh resolves).
 """
 
 from __future__ import annotations
