@@ -15,7 +15,9 @@ Two loads on the cantilever L = 1, EI = 1, EA = 1e4 (EA·L²/EI = 1e4), clamped 
   Drucker (1945), w/L = −0.30172, u/L = −0.05643 (5 digits: errors below 1e-5 are its own).
 
 Per size: the outcome (solved, or the named error), wall time of the solve, the peak
-resident memory of the child process, Newton iterations, the largest relative residual
+resident memory of the child process (and in brackets its growth from before the model was
+built: the model and the solve alone, without the interpreter and numpy), Newton iterations,
+step cuts, the largest relative residual
 accepted with the bound it was accepted under (``Solution.residual_bounds``: tol, or the
 round-off bound of docs/design.md "The round-off rule"), whether the tangent was float64 or
 double-double (docs/design.md "Double-double tangents"), and the tip error. The fitted log-log slopes of time and memory use the
@@ -43,6 +45,7 @@ def _child(n: int, case: str) -> dict:
     import finray_rs as fr
 
     EA = 1e4
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     x = np.linspace(0.0, 1.0, n + 1)
     model = fr.Model(np.c_[x, np.zeros_like(x)], np.c_[np.arange(n), np.arange(1, n + 1)],
                      E=1.0, A=EA, I=1.0, supports={0: "clamped"})
@@ -57,7 +60,8 @@ def _child(n: int, case: str) -> dict:
     except fr.FinRayError as exc:
         return {"n": n, "case": case, "outcome": type(exc).__name__, "detail": str(exc)[:300],
                 "seconds": time.perf_counter() - t0,
-                "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+                "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                "model_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - rss0}
     seconds = time.perf_counter() - t0
     tip = sol.states[-1][-1]
     if case == "moment":
@@ -76,6 +80,8 @@ def _child(n: int, case: str) -> dict:
         mesh = float("nan")
     return {"n": n, "case": case, "outcome": "solved", "seconds": seconds,
             "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "model_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - rss0,
+            "cuts": int(sol.n_cuts),
             "iterations": int(sol.n_iterations) if hasattr(sol, "n_iterations") else int(np.sum(sol.iterations)),
             "states": len(sol.load_factors), "max_residual": float(np.max(sol.residuals)),
             "max_bound": float(np.max(sol.residual_bounds)),
@@ -115,25 +121,27 @@ def main(argv=None) -> int:
     if a.child:
         print(json.dumps(_child(int(a.child[0]), a.child[1])))
         return 0
-    print("| case | elements | outcome | time [s] | peak RSS [MB] | Newton its | states | "
-          "max accepted residual (its bound) | tangent | tip error | (mesh error) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| case | elements | outcome | time [s] | peak RSS [MB] (model + solve) | Newton its | cuts | "
+          "states | max accepted residual (its bound) | tangent | tip error | (mesh error) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for case in a.cases:
         rows = []
         for n in a.sizes:
             r = run(n, case, a.timeout)
             rows.append(r)
             if r["outcome"] == "solved":
-                print(f"| {case} | {n} | solved | {r['seconds']:.2f} | {r['rss_mb']:.0f} | "
-                      f"{r['iterations']} | {r['states']} | {r['max_residual']:.2e} "
+                print(f"| {case} | {n} | solved | {r['seconds']:.2f} | {r['rss_mb']:.0f} "
+                      f"({r['model_mb']:.0f}) | {r['iterations']} | {r['cuts']} | {r['states']} | "
+                      f"{r['max_residual']:.2e} "
                       f"({r['max_bound']:.2e}) | {r['precision']} | "
                       f"{r['error']:.1e} | {r['mesh_error']:.1e} |", flush=True)
             else:
                 print(f"| {case} | {n} | {r['outcome']}: {r.get('detail', '')[:160]} | "
                       f"{r.get('seconds', float('nan')):.2f} | {r.get('rss_mb', float('nan')):.0f} "
-                      f"| | | | | | |", flush=True)
+                      f"| | | | | | | |", flush=True)
         print(f"| {case} | fitted log-log slope | | time {slope(rows, 'seconds'):.2f} | "
-              f"memory {slope(rows, 'rss_mb'):.2f} | | | | | | |", flush=True)
+              f"memory {slope(rows, 'rss_mb'):.2f} (model + solve {slope(rows, 'model_mb'):.2f}) "
+              f"| | | | | | | |", flush=True)
     return 0
 
 

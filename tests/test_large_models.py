@@ -30,6 +30,11 @@ def test_an_8000_element_cantilever_in_double_double_follows_the_elastica():
     F[-1, 1] = -P
     sol = m.solve(F, increments=1)
     assert sol.extended_precision
+    # no step was cut: before the rotation relaxation (docs/design.md "Double-double
+    # tangents"), Newton's first corrections left a spurious double-curvature shear
+    # ~12 EI (a³/3)/h² in every element whose geometric stiffness made the iterates'
+    # tangents indefinite, and the inertia guard cut the step (5 cuts here, 15 at 10⁵)
+    assert sol.n_cuts == 0
     u, w, th = elastica_cantilever_tip(P)
     tip = sol.states[-1][-1]
     # mesh error ~ (PL²/EI)·h² ~ 1e-9 and the axial strain P/EA = 1e-8: far below 1e-6

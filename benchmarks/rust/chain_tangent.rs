@@ -12,7 +12,7 @@
 
 use std::time::Instant;
 
-use finray_rs::assembly::{assemble, assemble_with_floor_extended};
+use finray_rs::assembly::{assemble, assemble_with_floor_extended, assemble_with_floor_summed};
 use finray_rs::linalg::Factorization;
 use finray_rs::model::ModelSpec;
 use finray_rs::Model;
@@ -51,11 +51,14 @@ fn main() {
         assemble(&model, &state, &mut fint, Some(&mut values));
         let (mut hi, mut lo) = (vec![0.0; nnz], vec![0.0; nnz]);
         assemble_with_floor_extended(&model, &state, &mut fint, &mut hi, &mut lo);
+        let (mut shi, mut slo) = (vec![0.0; nnz], vec![0.0; nnz]);
+        assemble_with_floor_summed(&model, &state, &mut fint, &mut shi, &mut slo);
         let zeros = vec![0.0; nnz];
         let fi = model.free_index();
         let mut rhs = vec![0.0; model.n_free()];
         rhs[fi[3 * n + 1]] = 1.0;
-        let cases: [Case; 3] = [
+        let cases: [Case; 4] = [
+            ("f64 elements, dd sums", "double-double", &shi, Some(&slo)),
             ("float64", "float64", &values, None),
             ("float64", "double-double", &values, Some(&zeros)),
             ("double-double", "double-double", &hi, Some(&lo)),

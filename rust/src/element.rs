@@ -195,7 +195,7 @@ pub fn internal_force(g: &Geometry, sec: &Section, releases: Releases, p: &[f64;
 }
 
 #[inline]
-fn internal_force_from_local(ls: &LocalState) -> Vec6 {
+pub(crate) fn internal_force_from_local(ls: &LocalState) -> Vec6 {
     let (r, z) = r_z(ls.c, ls.s);
     let msum = (ls.m[0] + ls.m[1]) / ls.l;
     // Bᵀ q_l with B of eq. (13): row 1 = rᵀ, rows 2–3 = e_{θi}ᵀ − zᵀ/L.

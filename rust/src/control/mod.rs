@@ -287,6 +287,17 @@ pub struct Workspace<'m> {
     pub floor_bound: f64,
     /// the float64 floor relative to the load scale at the last [`Workspace::residual`]
     pub last_floor_rel: f64,
+    /// scratch of [`Workspace::relax_rotations`] (sized on first use)
+    relax: Option<RotationBlock>,
+}
+
+/// The rotation-rotation block of the tangent (see [`Workspace::relax_rotations`]): the free
+/// rotation dofs and, per stored entry with both indices rotations, (row, column, position).
+struct RotationBlock {
+    free: Vec<usize>,
+    entries: Vec<(u32, u32, usize)>,
+    /// CG vectors: rhs/residual, direction, product, solution, inverse diagonal
+    work: [Vec<f64>; 5],
 }
 
 /// Default of [`Workspace::max_total_iterations`].
@@ -336,7 +347,110 @@ impl<'m> Workspace<'m> {
             floor_accepted: (0.0, 0.0),
             floor_bound: 0.0,
             last_floor_rel: 0.0,
+            relax: None,
         }
+    }
+
+    /// Move the rotations of `state` to the minimizer of the energy at its translations and
+    /// the load `lambda·fref`; invalidates the assembly.
+    ///
+    /// Why: a correction that turns the chords of a long chain by a changes each chord angle
+    /// by a − a³/3 + …, not a, while the nodal rotations change by a: the elements then carry
+    /// a spurious double-curvature shear of ~12 EI (a³/3)/h², which grows as n² on fine meshes
+    /// and whose geometric stiffness ((M1 + M2)/L², eq. 20) dwarfs the axial stiffness EA/h:
+    /// the iterate's tangent is indefinite although the path is stable (a 10⁵-element
+    /// cantilever: 7,214 negative pivots after the first correction), and the step is cut.
+    /// With the translations fixed, each element's energy is exactly quadratic in the nodal
+    /// rotations (θl = θ − α, α the chord rotation; the geometric terms have no rotation
+    /// entries), so one linear solve with the rotation block of the tangent (the element
+    /// bending matrices only, positive definite, conditioned like one element) removes that
+    /// shear. Conjugate gradients with a Jacobi preconditioner, in float64.
+    /// The rotation block and moments are well conditioned: assembled in float64 here even
+    /// in a double-double solve.
+    pub fn relax_rotations(&mut self, state: &mut [f64], lambda: f64, fref: &[f64]) {
+        self.assembled = false;
+        assemble_with_floor(self.model, state, &mut self.fint, &mut self.values);
+        let block = self.relax.get_or_insert_with(|| {
+            let pattern = self.model.pattern();
+            let mut sub = vec![u32::MAX; self.free_dofs.len()];
+            let mut free = Vec::new();
+            for (i, &g) in self.free_dofs.iter().enumerate() {
+                if g % 3 == 2 {
+                    sub[i] = free.len() as u32;
+                    free.push(i);
+                }
+            }
+            let mut entries = Vec::new();
+            for j in 0..self.free_dofs.len() {
+                for p in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+                    let i = pattern.row_idx[p];
+                    if sub[i] != u32::MAX && sub[j] != u32::MAX {
+                        entries.push((sub[i], sub[j], p));
+                    }
+                }
+            }
+            let m = free.len();
+            RotationBlock {
+                free,
+                entries,
+                work: std::array::from_fn(|_| vec![0.0; m]),
+            }
+        });
+        let values = &self.values;
+        let [r, d, q, x, inv_diag] = &mut block.work;
+        let matvec = |v: &[f64], out: &mut [f64]| {
+            out.fill(0.0);
+            for &(i, j, p) in &block.entries {
+                let (i, j, a) = (i as usize, j as usize, values[p]);
+                out[i] += a * v[j];
+                if i != j {
+                    out[j] += a * v[i];
+                }
+            }
+        };
+        for (k, &i) in block.free.iter().enumerate() {
+            let g = self.free_dofs[i];
+            r[k] = lambda * fref[g] - self.fint[g];
+        }
+        inv_diag.fill(0.0);
+        for &(i, j, p) in &block.entries {
+            if i == j && values[p] > 0.0 {
+                inv_diag[i as usize] = 1.0 / values[p];
+            }
+        }
+        x.fill(0.0);
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
+        for (dk, (rk, wk)) in d.iter_mut().zip(r.iter().zip(inv_diag.iter())) {
+            *dk = rk * wk;
+        }
+        let mut rz = dot(r, d);
+        let r0 = dot(r, r).sqrt();
+        for _ in 0..200 {
+            if !(rz > 0.0) || dot(r, r).sqrt() <= 1e-13 * r0 {
+                break;
+            }
+            matvec(d, q);
+            let alpha = rz / dot(d, q);
+            if !alpha.is_finite() {
+                break;
+            }
+            for k in 0..x.len() {
+                x[k] += alpha * d[k];
+                r[k] -= alpha * q[k];
+            }
+            let rz_new: f64 = r.iter().zip(inv_diag.iter()).map(|(r, w)| r * r * w).sum();
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for k in 0..d.len() {
+                d[k] = r[k] * inv_diag[k] + beta * d[k];
+            }
+        }
+        if x.iter().all(|v| v.is_finite()) {
+            for (k, &i) in block.free.iter().enumerate() {
+                state[self.free_dofs[i]] += x[k];
+            }
+        }
+        self.assembled = false;
     }
 
     /// Assemble internal force and tangent at `state` unless already done.
@@ -724,6 +838,9 @@ pub fn newton_fixed_load(
             None => return Err(StepFailure::NotFinite),
         }
         ws.apply_correction(state);
+        if ws.extended == Some(true) {
+            ws.relax_rotations(state, lambda, fref);
+        }
     }
     // The loop returns at it == max_iter at the latest.
     Err(StepFailure::MaxIterations { residual: f64::NAN })
