@@ -14,26 +14,13 @@ use std::time::Instant;
 
 use finray_rs::assembly::{assemble, assemble_with_floor_extended, assemble_with_floor_summed};
 use finray_rs::linalg::Factorization;
-use finray_rs::model::ModelSpec;
-use finray_rs::Model;
+
+#[path = "common/mod.rs"]
+mod common;
+use common::cantilever;
 
 /// (tangent, factorization, high parts, low parts if double-double)
 type Case<'a> = (&'a str, &'a str, &'a [f64], Option<&'a [f64]>);
-
-fn cantilever(n: usize, ea: f64) -> Model {
-    let mut fixed = vec![[false; 3]; n + 1];
-    fixed[0] = [true; 3];
-    Model::new(ModelSpec {
-        nodes: (0..=n).map(|i| [i as f64 / n as f64, 0.0]).collect(),
-        elements: (0..n).map(|i| [i, i + 1]).collect(),
-        e: vec![1.0; n],
-        area: vec![ea; n],
-        inertia: vec![1.0; n],
-        fixed,
-        releases: vec![],
-    })
-    .expect("a valid cantilever")
-}
 
 fn main() {
     let sizes: Vec<usize> = std::env::args()

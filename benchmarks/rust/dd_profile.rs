@@ -7,44 +7,12 @@
 //!
 //! Run: `cargo run --release --example dd_profile -- [--ea EA] n ...`
 
-use std::time::Instant;
-
 use finray_rs::assembly::{assemble_with_floor, assemble_with_floor_extended};
 use finray_rs::linalg::Factorization;
-use finray_rs::model::ModelSpec;
-use finray_rs::Model;
 
-fn cantilever(n: usize, ea: f64) -> Model {
-    let mut fixed = vec![[false; 3]; n + 1];
-    fixed[0] = [true; 3];
-    Model::new(ModelSpec {
-        nodes: (0..=n).map(|i| [i as f64 / n as f64, 0.0]).collect(),
-        elements: (0..n).map(|i| [i, i + 1]).collect(),
-        e: vec![1.0; n],
-        area: vec![ea; n],
-        inertia: vec![1.0; n],
-        fixed,
-        releases: vec![],
-    })
-    .expect("a valid cantilever")
-}
-
-/// Median wall time [s] of `f` over at least 3 runs and about `budget` seconds.
-fn median_time(budget: f64, mut f: impl FnMut()) -> f64 {
-    let t0 = Instant::now();
-    f();
-    let first = t0.elapsed().as_secs_f64();
-    let reps = ((budget / first.max(1e-9)) as usize).clamp(3, 200);
-    let mut ts: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64()
-        })
-        .collect();
-    ts.sort_by(f64::total_cmp);
-    ts[reps / 2]
-}
+#[path = "common/mod.rs"]
+mod common;
+use common::{cantilever, median_time};
 
 fn main() {
     let mut args = std::env::args().skip(1).peekable();
@@ -79,23 +47,23 @@ fn main() {
         let mut fint = vec![0.0; model.n_dofs()];
         let (mut hi, mut lo) = (vec![0.0; nnz], vec![0.0; nnz]);
         let budget = 2.0;
-        let t_asm = median_time(budget, || {
+        let t_asm = median_time(budget, 200, || {
             assemble_with_floor(&model, &state, &mut fint, &mut hi);
         });
         let values = hi.clone();
-        let t_asm_dd = median_time(budget, || {
+        let t_asm_dd = median_time(budget, 200, || {
             assemble_with_floor_extended(&model, &state, &mut fint, &mut hi, &mut lo);
         });
         let mut f = Factorization::new(model.symbolic());
-        let t_f = median_time(budget, || {
+        let t_f = median_time(budget, 200, || {
             f.factorize(&values).expect("positive definite");
         });
         let mut rhs = vec![1.0; model.n_free()];
-        let t_s = median_time(budget, || f.solve_in_place(&mut rhs));
-        let t_fd = median_time(budget, || {
+        let t_s = median_time(budget, 200, || f.solve_in_place(&mut rhs));
+        let t_fd = median_time(budget, 200, || {
             f.factorize_extended(&hi, &lo).expect("positive definite");
         });
-        let t_sd = median_time(budget, || f.solve_in_place(&mut rhs));
+        let t_sd = median_time(budget, 200, || f.solve_in_place(&mut rhs));
         let ms = 1e3;
         println!(
             "| {n} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",

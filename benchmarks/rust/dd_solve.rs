@@ -8,8 +8,10 @@
 use std::time::Instant;
 
 use finray_rs::control::load::{solve, LoadControl};
-use finray_rs::model::ModelSpec;
-use finray_rs::Model;
+
+#[path = "common/mod.rs"]
+mod common;
+use common::cantilever;
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -28,18 +30,7 @@ fn main() {
             _ => n = a.parse().expect("n"),
         }
     }
-    let mut fixed = vec![[false; 3]; n + 1];
-    fixed[0] = [true; 3];
-    let model = Model::new(ModelSpec {
-        nodes: (0..=n).map(|i| [i as f64 / n as f64, 0.0]).collect(),
-        elements: (0..n).map(|i| [i, i + 1]).collect(),
-        e: vec![1.0; n],
-        area: vec![ea; n],
-        inertia: vec![1.0; n],
-        fixed,
-        releases: vec![],
-    })
-    .expect("a valid cantilever");
+    let model = cantilever(n, ea);
     let mut fref = vec![0.0; model.n_dofs()];
     if moment {
         fref[3 * n + 2] = p;

@@ -5,23 +5,10 @@
 //! Run: `cargo run --release --example dd_steps -- [--ea EA] [--p P] [--lambda λ] [--moment] n`
 
 use finray_rs::control::Workspace;
-use finray_rs::model::ModelSpec;
-use finray_rs::Model;
 
-fn cantilever(n: usize, ea: f64) -> Model {
-    let mut fixed = vec![[false; 3]; n + 1];
-    fixed[0] = [true; 3];
-    Model::new(ModelSpec {
-        nodes: (0..=n).map(|i| [i as f64 / n as f64, 0.0]).collect(),
-        elements: (0..n).map(|i| [i, i + 1]).collect(),
-        e: vec![1.0; n],
-        area: vec![ea; n],
-        inertia: vec![1.0; n],
-        fixed,
-        releases: vec![],
-    })
-    .expect("a valid cantilever")
-}
+#[path = "common/mod.rs"]
+mod common;
+use common::cantilever;
 
 fn main() {
     let mut args = std::env::args().skip(1);

@@ -20,6 +20,10 @@ use finray_rs::control::Workspace;
 use finray_rs::finray::{self, FinRayParams};
 use finray_rs::Model;
 
+#[path = "common/mod.rs"]
+mod common;
+use common::median_time;
+
 fn finger(eps: usize) -> (Model, usize) {
     let mesh = finray::build(&FinRayParams {
         elems_per_segment: eps,
@@ -28,23 +32,6 @@ fn finger(eps: usize) -> (Model, usize) {
     .expect("default finger geometry is valid");
     let model = Model::new(mesh.model_spec()).expect("default finger model is valid");
     (model, mesh.contact_junctions[2])
-}
-
-/// Median wall time [s] of `f` over enough repeats to fill ~`budget` seconds (at least 3).
-fn median_time(budget: f64, mut f: impl FnMut()) -> f64 {
-    let t0 = Instant::now();
-    f();
-    let first = t0.elapsed().as_secs_f64();
-    let reps = ((budget / first.max(1e-9)) as usize).clamp(3, 2000);
-    let mut ts: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64()
-        })
-        .collect();
-    ts.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    ts[reps / 2]
 }
 
 fn main() {
@@ -106,23 +93,23 @@ fn main() {
             );
             continue;
         }
-        let t_solve = median_time(1.0, || {
+        let t_solve = median_time(1.0, 2000, || {
             let p = solve(&model, &f, &ctl).expect("converges");
             std::hint::black_box(p);
         });
         let state = path.states.last().expect("a converged state").clone();
         let mut ws = Workspace::new(&model);
-        let t_sweep = median_time(0.3, || {
+        let t_sweep = median_time(0.3, 2000, || {
             ws.assembled = false;
             ws.assemble(&state);
         });
         ws.assembled = false;
         ws.assemble(&state);
-        let t_fact = median_time(0.3, || {
+        let t_fact = median_time(0.3, 2000, || {
             ws.factorize().expect("converged tangent is regular");
         });
         ws.residual(1.0, &f, 1.0);
-        let t_tri = median_time(0.3, || {
+        let t_tri = median_time(0.3, 2000, || {
             std::hint::black_box(ws.correction());
         });
         let per_iter = t_solve / path.n_factorizations as f64;
@@ -152,10 +139,10 @@ fn trace_newton(eps: usize) {
     loads[node2] = [0.8, 0.0, 0.0];
     let f = model.load_vector(&loads, &[]).expect("finite loads");
     let fnorm = f.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let t_ws = median_time(0.3, || {
+    let t_ws = median_time(0.3, 2000, || {
         std::hint::black_box(Workspace::new(&model));
     });
-    let t_ws_fact = median_time(0.3, || {
+    let t_ws_fact = median_time(0.3, 2000, || {
         let mut w = Workspace::new(&model);
         w.assemble(&vec![0.0; model.n_dofs()]);
         std::hint::black_box(w.factorize().is_ok());
