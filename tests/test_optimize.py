@@ -55,3 +55,18 @@ def test_optimize_command_writes_its_report(tmp_path):
                  "--target-disp", "0.01", "--target-force", "0.05"]) == 0
     text = (out / "optimize.md").read_text()
     assert "**Optimum**" in text and (out / "tradeoff.png").stat().st_size > 1000
+
+
+def test_a_design_that_folds_at_the_reference_force_is_not_given_a_compliance():
+    # the optimum quoted before the self-contact guard (k = 2, 20°, −5°, simple, 0.8 mm): its
+    # members touch at 0.28 N, below the 0.4 N of the compliance; FinRay.solve now raises
+    # SelfContactError there, and the evaluation records it instead of a folded |d| (or a crash)
+    import math
+
+    from finray_rs.optimize import evaluate_tradeoff
+
+    d = dict(n_crossbeams=2, top_angle=math.radians(20), inclination=math.radians(-5), connection="simple",
+             h_ribs=0.0008, h_sides=0.0008)
+    r = evaluate_tradeoff(d)
+    assert r["compliance"] == math.inf and r["reason"].startswith("self-contact")
+    assert r["kind"] == "self-contact" and r["allowable"] < 0.4

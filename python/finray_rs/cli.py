@@ -128,10 +128,11 @@ def run_study(finray, forces: Sequence[float] = DEFAULT_FORCES, nodes=None, **so
     Returns
     -------
     Study
-        A ConvergenceError or MechanismError of one solve is recorded as a failure
-        (an N.A. cell), not raised; any other library error propagates.
+        A ConvergenceError, SelfContactError (the finger folds through itself) or
+        MechanismError of one solve is recorded as a failure (an N.A. cell), not raised; any
+        other library error propagates.
     """
-    from . import ConvergenceError, MechanismError
+    from . import ConvergenceError, MechanismError, SelfContactError
 
     forces = tuple(float(f) for f in forces)
     if nodes is None:
@@ -143,7 +144,7 @@ def run_study(finray, forces: Sequence[float] = DEFAULT_FORCES, nodes=None, **so
             t0 = time.perf_counter()
             try:
                 sol = finray.solve(i, f, **solve_opts)
-            except ConvergenceError as exc:
+            except (ConvergenceError, SelfContactError) as exc:
                 study.solve_time += time.perf_counter() - t0
                 part = getattr(exc, "solution", None)
                 study.solutions[i][f] = part
@@ -152,7 +153,7 @@ def run_study(finray, forces: Sequence[float] = DEFAULT_FORCES, nodes=None, **so
                 if lf is not None and len(lf):
                     lam = float(lf[-1])
                     reached = f", converged up to load factor {lam:.3f} (F = {lam * f:.3g} N)"
-                study.failures[(i, f)] = f"ConvergenceError{reached}"
+                study.failures[(i, f)] = f"{type(exc).__name__}{reached}"
                 study.messages[(i, f)] = str(exc)
                 continue
             except MechanismError as exc:
@@ -263,10 +264,13 @@ def run_command(args) -> int:
     print(f"{short}: displacement magnitude |d| at the loaded node [mm], {' | '.join(models)}")
     print(side_by_side_displacements(results, args.forces))
     for m in models:
-        for key in sorted(results[m]["failures"]):
+        for key, msg in sorted(results[m]["failures"].items()):
             i, fj = key.split(",")
-            print(f"N.A. ({m}): node {i}, {force_label(args.forces[int(fj)])}: no converged solution "
-                  "(the solver stopped before the full force)")
+            if str(msg).startswith("self-contact"):  # SelfContactError: its first clause says where
+                why = "the finger folds through itself, " + str(msg).split(";")[0]
+            else:
+                why = "no converged solution (the solver stopped before the full force)"
+            print(f"N.A. ({m}): node {i}, {force_label(args.forces[int(fj)])}: {why}")
     print()
     primary = results[models[0]]
     print(f"{short}: displacement (u, w) of the loaded node [mm], {models[0]} model")

@@ -19,6 +19,7 @@ from typing import Callable, Sequence
 
 from ._validate import integer, number
 from .errors import ConvergenceError, GeometryError, OptionsError
+from .selfcontact import SelfContactError
 from .joints import build_finger
 
 __all__ = ["default_grid", "evaluate_tradeoff", "optimize_grid", "OptimizeResult", "pareto_front"]
@@ -66,7 +67,7 @@ def evaluate_tradeoff(design: dict, node: int = 2, force: float = 0.4, elems_per
     try:
         sol = finger.solve(node, force)
         out["compliance"] = sol.displacement(finger.node(node)) / force
-    except ConvergenceError as exc:  # past collapse already at the reference force
+    except (ConvergenceError, SelfContactError) as exc:  # past collapse, or folded, at the reference force
         out.update(compliance=math.inf, reason=str(exc).splitlines()[0])
     best: tuple = (math.inf, None, None)
     for i in range(1, finger.n_crossbeams + 1):

@@ -22,6 +22,7 @@ import numpy as np
 
 from .accuracy import DISPLACEMENT_TARGET, FORCE_TARGET, Convergence, Estimate, converge
 from .errors import ConvergenceError, MechanismError
+from .selfcontact import SelfContactError
 from .joints import build_finger
 
 __all__ = ["PAPER_FORCES", "paper_studies", "evaluate_design", "evaluate_design_accurate", "sweep", "Progress"]
@@ -102,7 +103,7 @@ def evaluate_design(
         for fi, force in enumerate(forces):
             try:
                 sol = finger.solve(i, force, **opts)
-            except (ConvergenceError, MechanismError) as exc:
+            except (ConvergenceError, MechanismError, SelfContactError) as exc:
                 disp.append(None)
                 uw.append(None)
                 out["failures"][f"{i},{fi}"] = str(exc)
