@@ -702,9 +702,21 @@ mod tests {
         };
         let se = surface.elements[5];
         let p6 = [1e-3, -2e-4, 0.05, 1.4e-3, -1e-4, 0.08];
-        let kin = SkinKinematics::new(&model, &se);
-        let want = kin.gap(&p6, 0.37, &body, &pose);
-        let got = point_gap(&model, &se, &p6, 0.37, &body, &pose, None);
+        assert_point_gap_is_the_kinematics(&model, &se, &p6, &body, &pose);
+    }
+
+    /// The design evaluation's gap of a skin point (value, gradient, Hessian in the six
+    /// element dofs and ξ) equals the contact solver's skin kinematics at ξ = 0.37.
+    fn assert_point_gap_is_the_kinematics(
+        model: &Model,
+        se: &SkinElement,
+        p6: &[f64; 6],
+        body: &Body,
+        pose: &Pose,
+    ) {
+        let kin = SkinKinematics::new(model, se);
+        let want = kin.gap(p6, 0.37, body, pose);
+        let got = point_gap(model, se, p6, 0.37, body, pose, None);
         assert!((want.v - got.v).abs() < 1e-15);
         let idx = |i: usize| if i < 6 { i } else { XI };
         for i in 0..7 {
@@ -742,20 +754,8 @@ mod tests {
             angle: 0.1,
         };
         let p6 = [1e-3, -2e-4, 0.05, 1.4e-3, -1e-4, 0.08];
+        assert_point_gap_is_the_kinematics(&model, &se, &p6, &body, &pose);
         let kin = SkinKinematics::new(&model, &se);
-        let want = kin.gap(&p6, 0.37, &body, &pose);
-        let got = point_gap(&model, &se, &p6, 0.37, &body, &pose, None);
-        assert!((want.v - got.v).abs() < 1e-15);
-        let idx = |i: usize| if i < 6 { i } else { XI };
-        for i in 0..7 {
-            assert!((want.g[i] - got.g[idx(i)]).abs() < 1e-13);
-            for j in 0..7 {
-                assert!(
-                    (want.h[i][j] - got.h[idx(i)][idx(j)]).abs()
-                        < 1e-10 * (1.0 + want.h[i][j].abs())
-                );
-            }
-        }
         // a field changing κGA and EI of the element (the offset follows EI)
         let (n, m) = (model.n_nodes(), model.n_elements());
         let mut f = DesignField::zero("shear", n, m);
