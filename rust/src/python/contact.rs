@@ -5,6 +5,7 @@ use numpy::ndarray::{Array1, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::Arc;
 
 use super::{array2, rows, PyModel};
 use crate::contact::selfcheck::{SelfContact, SelfContactCheck};
@@ -352,6 +353,13 @@ fn solve_contact<'py>(
     }
 }
 
+/// A self-contact checker kept by a [`PyModel`] for the thickness and base it was built for.
+pub(crate) struct SelfCheckCache {
+    thickness: Vec<f64>,
+    base: Option<f64>,
+    check: Arc<SelfContactCheck>,
+}
+
 /// The first state of `states` (k, n, 3) in self-contact: None, or (state index, kind
 /// "members" | "below-base", element a, element b, node, distance [m], allowed [m]) with -1
 /// for the fields that do not apply (for "below-base", distance is the depth).
@@ -364,7 +372,8 @@ fn self_contact(
     thickness: PyReadonlyArray1<'_, f64>,
     base: Option<f64>,
 ) -> PyResult<Option<(usize, &'static str, i64, i64, i64, f64, f64)>> {
-    let model = &model.get().inner;
+    let py_model = model.get();
+    let model = &py_model.inner;
     let th = thickness.as_slice()?;
     let st = states.as_array();
     let n = model.n_nodes();
@@ -376,7 +385,24 @@ fn self_contact(
             st.shape()
         )));
     }
-    let check = SelfContactCheck::new(model, th, base);
+    let check = {
+        let mut cache = py_model
+            .self_check
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
+        match cache.as_ref() {
+            Some(c) if c.thickness == th && c.base == base => c.check.clone(),
+            _ => {
+                let check = Arc::new(SelfContactCheck::new(model, th, base));
+                *cache = Some(SelfCheckCache {
+                    thickness: th.to_vec(),
+                    base,
+                    check: check.clone(),
+                });
+                check
+            }
+        }
+    };
     for (k, s) in st.outer_iter().enumerate() {
         let flat: Vec<f64> = s.iter().copied().collect();
         match check.check(model, &flat) {

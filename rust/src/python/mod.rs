@@ -214,6 +214,9 @@ fn checked_state(
 #[pyclass(frozen, module = "finray_rs._core", name = "Model")]
 pub struct PyModel {
     pub(crate) inner: Arc<Model>,
+    /// the last self-contact checker built for this model, with its thickness and base:
+    /// its candidate pairs cost O(elements²) to find, and a finger's every solve is checked
+    pub(crate) self_check: std::sync::Mutex<Option<contact::SelfCheckCache>>,
 }
 
 #[pymethods]
@@ -266,6 +269,7 @@ impl PyModel {
         }
         Ok(Self {
             inner: Arc::new(model),
+            self_check: std::sync::Mutex::new(None),
         })
     }
 
